@@ -1,0 +1,66 @@
+"""`assist bench`: measured numbers, never timed unit tests.
+
+Suite `synth`: frames/s of the synthetic camera (world render + camera and depth models, i.e.
+what `assist synth` does per frame, without disk writes) at 320x240 and 640x480, pinned to
+one CPU core so the figure is per core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+
+def _pin_one_core() -> str:
+    try:
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+    except (AttributeError, OSError):
+        return "not pinned (no sched_setaffinity here)"
+    import cv2
+
+    cv2.setNumThreads(1)
+    return f"pinned to CPU {cpu}"
+
+
+def bench_synth(frames: int) -> list[dict[str, Any]]:
+    from devices.synthetic.camera import SyntheticCamera
+
+    results = []
+    for profile in ("d435", "zedmini"):
+        for width, height in ((320, 240), (640, 480)):
+            cam = SyntheticCamera(profile, seed=7, frames=frames + 5, width=width, height=height)
+            with cam:
+                for _ in range(3):  # warm-up: shadow map, caches
+                    cam.read()
+                times = []
+                for _ in range(frames):
+                    t0 = time.perf_counter()
+                    cam.read()
+                    times.append(time.perf_counter() - t0)
+            med = statistics.median(times)
+            results.append({
+                "suite": "synth", "profile": profile, "width": width, "height": height,
+                "frames": frames, "ms_median": round(1000 * med, 2),
+                "ms_p90": round(1000 * sorted(times)[int(0.9 * (len(times) - 1))], 2),
+                "fps": round(1.0 / med, 2), "fps_mean": round(len(times) / sum(times), 2),
+            })
+    return results
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    where = _pin_one_core()
+    print(f"assist bench --suite {args.suite}: {where}, {args.frames} frames per case")
+    results = bench_synth(args.frames)
+    print(f"{'profile':<9} {'size':>9} {'ms median':>10} {'ms p90':>8} {'frames/s':>9}")
+    for r in results:
+        print(f"{r['profile']:<9} {r['width']}x{r['height']:<5} {r['ms_median']:>10.1f} {r['ms_p90']:>8.1f} {r['fps']:>9.1f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1))
+        print(f"wrote {args.json}")
+    return 0

@@ -1,0 +1,219 @@
+"""`assist`: one command line for the whole product (subcommands below; `assist -h`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from devices.camera import CameraError
+from devices.schema import ConfigError
+from devices.walk import WalkError
+
+#: Errors that are the user's to fix: printed as one line, exit code 2, no traceback.
+USER_ERRORS = (CameraError, ConfigError, WalkError, FileNotFoundError, FileExistsError)
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 320x240, got '{text}'") from None
+    if w < 16 or h < 16:
+        raise argparse.ArgumentTypeError(f"size {text} is too small (at least 16x16)")
+    return w, h
+
+
+def cmd_cameras(args: argparse.Namespace) -> int:
+    from devices.camera import REGISTRY, SDKS
+    from devices.profiles import profile_names
+
+    print("camera backends (assist ... --camera NAME):")
+    for name, entry in sorted(REGISTRY.items()):
+        print(f"  {name:<10} {entry.summary}")
+        try:
+            devices = entry.load().list_devices()
+        except CameraError as exc:
+            print(f"             (cannot list devices: {exc})")
+            continue
+        for d in devices:
+            print(f"             attached: {d.model} serial {d.serial} {d.detail}")
+    print("camera SDKs:")
+    for module, sdk in SDKS.items():
+        state = "installed" if sdk.available() else f"missing - {sdk.install}"
+        print(f"  {module:<13} {state}")
+    print(f"camera profiles (config/cameras): {', '.join(profile_names())}")
+    return 0
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    import datetime
+
+    from tqdm import tqdm
+
+    from devices.synthetic.camera import SyntheticCamera
+    from devices.walk import CameraInfo, Walk, WalkWriter, format_summary
+
+    width, height = args.size if args.size else (None, None)
+    cam = SyntheticCamera(args.camera, seed=args.seed, frames=args.frames, width=width, height=height,
+                          fps=args.fps, ideal=args.ideal, steady=args.steady)
+    out = Path(args.out)
+    with cam:
+        truth = cam.ground_truth()
+        provenance = {
+            "tool": "assist synth",
+            "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "source": "synthetic",
+            "seed": args.seed,
+            "ideal_depth": args.ideal,
+            "steady": args.steady,
+        }
+        with WalkWriter(out, intrinsics=cam.intrinsics, fps=cam.fps,
+                        camera=CameraInfo(profile=cam.profile.name, model=cam.profile.model),
+                        labels="assist", color_format="png" if args.png else "jpg",
+                        provenance=provenance, overwrite=args.overwrite) as writer:
+            (out / "synthetic.json").write_text(json.dumps(truth, indent=1))
+            for frame in tqdm(cam, total=args.frames, desc=f"synth {cam.profile.name}", unit="frame",
+                              disable=args.quiet):
+                writer.write(frame)
+    print(format_summary(Walk.open(out).summary()), end="")
+    return 0
+
+
+def cmd_walk_info(args: argparse.Namespace) -> int:
+    from devices.replay import open_recording
+    from devices.walk import Walk, format_summary
+
+    rec = open_recording(args.walk)
+    if not isinstance(rec, Walk):
+        print(f"{args.walk}: rosbag2/MCAP recording, {len(rec)} frames, "
+              f"{rec.intrinsics.width}x{rec.intrinsics.height}; `assist walk import` converts it")
+        return 0
+    summary = rec.summary()
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        print(format_summary(summary), end="")
+    return 1 if summary["problems"] and args.strict else 0
+
+
+def cmd_walk_view(args: argparse.Namespace) -> int:
+    from app.viewer import write_view
+    from devices.labels import load_label_set
+    from devices.replay import open_recording
+    from devices.walk import FrameProblem, Walk
+
+    rec = open_recording(args.walk)
+    labels = load_label_set(rec.meta.labels) if rec.meta.labels else None
+    problems: list[FrameProblem] = []
+    frames = rec.frames(problems) if isinstance(rec, Walk) else (rec.frame(k) for k in range(len(rec)))
+    n = write_view(frames, Path(args.out), labels, rec.meta.fps, len(rec), args.rows)
+    for p in problems:
+        print(f"skipped: {p.message}", file=sys.stderr)
+    print(f"wrote {args.out} ({n} frames)")
+    return 0
+
+
+def cmd_walk_export(args: argparse.Namespace) -> int:
+    from devices.rosbag import export_mcap
+    from devices.walk import Walk
+
+    mcap = export_mcap(Walk.open(args.walk), args.out, progress=not args.quiet)
+    print(f"wrote {mcap} (rosbag2 folder {args.out}; open the .mcap in Foxglove or Rerun)")
+    return 0
+
+
+def cmd_walk_import(args: argparse.Namespace) -> int:
+    from devices.rosbag import import_mcap
+    from devices.walk import format_summary
+
+    src = Path(args.file)
+    if not (src.suffix == ".mcap" or (src.is_dir() and (src / "metadata.yaml").exists())):
+        raise WalkError(f"{src}: cannot import this kind of file; supported: .mcap or a rosbag2 folder")
+    walk = import_mcap(src, args.out, progress=not args.quiet)
+    print(format_summary(walk.summary()), end="")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from app.bench import run_bench
+
+    return run_bench(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="assist",
+        description="Wearable RGB-D navigation aid: cameras, walks, segmentation and feedback.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log more")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("cameras", help="list camera backends, attached devices, SDKs and profiles")
+    p.set_defaults(fn=cmd_cameras)
+
+    p = sub.add_parser("synth", help="render a synthetic street walk with ground truth into a walk folder")
+    p.add_argument("--camera", default="d435", help="camera profile (config/cameras) [d435]")
+    p.add_argument("--frames", type=int, default=300, help="number of frames [300]")
+    p.add_argument("--seed", type=int, default=0, help="world, route and sensor seed [0]")
+    p.add_argument("--out", required=True, help="walk folder to create")
+    p.add_argument("--size", type=_size, help="render size WIDTHxHEIGHT [the profile's stream size]")
+    p.add_argument("--fps", type=float, help="frame rate [the profile's]")
+    p.add_argument("--ideal", action="store_true", help="exact depth: no noise, holes or range limits")
+    p.add_argument("--steady", action="store_true", help="no walking sway or head motion")
+    p.add_argument("--png", action="store_true", help="store colour as PNG instead of JPEG")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing walk folder")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_synth)
+
+    walk = sub.add_parser("walk", help="inspect, view, export and import recorded walks")
+    wsub = walk.add_subparsers(dest="walk_command", required=True, metavar="ACTION")
+    p = wsub.add_parser("info", help="frames, intrinsics, depth range and problems of a walk")
+    p.add_argument("walk", help="walk folder (or .mcap)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--strict", action="store_true", help="exit 1 if any frame is unreadable")
+    p.set_defaults(fn=cmd_walk_info)
+    p = wsub.add_parser("view", help="video or contact sheet of colour | depth | labels")
+    p.add_argument("walk", help="walk folder (or .mcap)")
+    p.add_argument("--out", required=True, help="output .mp4/.avi (every frame) or .png/.jpg (a sheet)")
+    p.add_argument("--rows", type=int, default=6, help="frames on a contact sheet [6]")
+    p.set_defaults(fn=cmd_walk_view)
+    p = wsub.add_parser("export", help="write a walk as rosbag2 with MCAP storage (Foxglove, Rerun)")
+    p.add_argument("walk", help="walk folder")
+    p.add_argument("--out", required=True, help="rosbag2 folder to create")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_walk_export)
+    p = wsub.add_parser("import", help="convert a recording (.mcap / rosbag2 folder) into a walk folder")
+    p.add_argument("file", help="recording to convert")
+    p.add_argument("--out", required=True, help="walk folder to create")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_walk_import)
+
+    p = sub.add_parser("bench", help="benchmarks, reported as numbers")
+    p.add_argument("--suite", choices=("synth",), default="synth", help="what to measure [synth]")
+    p.add_argument("--frames", type=int, default=40, help="frames timed per case [40]")
+    p.add_argument("--json", help="also write the results as JSON to this file")
+    p.set_defaults(fn=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    fn: Callable[[argparse.Namespace], int] = args.fn
+    try:
+        return fn(args)
+    except USER_ERRORS as exc:
+        print(f"assist: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("assist: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""Pictures of a walk for people: colour | depth | labels side by side, as a video or a sheet."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from devices.frame import Frame
+from devices.labels import LabelSet
+
+
+def depth_image(depth: np.ndarray, max_m: float = 12.0) -> np.ndarray:
+    """float32 metres (NaN invalid) -> RGB turbo colour map, invalid black."""
+    valid = np.isfinite(depth)
+    scaled = np.clip(np.nan_to_num(depth, nan=0.0) / max_m * 255.0, 0, 255).astype(np.uint8)
+    rgb = cv2.cvtColor(cv2.applyColorMap(scaled, cv2.COLORMAP_TURBO), cv2.COLOR_BGR2RGB)
+    rgb[~valid] = 0
+    return rgb
+
+
+def panel(frame: Frame, labels: LabelSet | None, max_m: float = 12.0) -> np.ndarray:
+    """One RGB row: colour, depth and (if present) labels, with a caption."""
+    tiles = [frame.color, depth_image(frame.depth, max_m)]
+    if frame.labels is not None and labels is not None:
+        tiles.append(labels.colorize(frame.labels))
+    row = np.hstack(tiles)
+    text = f"frame {frame.index}  t={frame.t_s:.2f}s"
+    scale = max(0.35, frame.color.shape[1] / 900)
+    for color, thick in (((0, 0, 0), 3), ((255, 255, 255), 1)):
+        cv2.putText(row, text, (6, int(18 * scale / 0.45)), cv2.FONT_HERSHEY_SIMPLEX, scale, color, thick, cv2.LINE_AA)
+    return row
+
+
+def legend(labels: LabelSet, width: int) -> np.ndarray:
+    """A strip naming the label colours."""
+    h = 22
+    strip = np.full((h, width, 3), 255, np.uint8)
+    x = 6
+    for c in labels.classes:
+        cv2.rectangle(strip, (x, 5), (x + 12, 17), tuple(int(v) for v in c.color), -1)
+        cv2.putText(strip, c.name, (x + 16, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        x += 22 + 8 * len(c.name)
+        if x > width - 60:
+            break
+    return strip
+
+
+def write_view(frames: Iterable[Frame], out: Path, labels: LabelSet | None, fps: float, count: int, sheet_rows: int = 6) -> int:
+    """A video (.mp4/.avi) of every frame, or a contact sheet (.png/.jpg) of `sheet_rows` frames."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.suffix.lower() in (".png", ".jpg", ".jpeg"):
+        picks = set(np.linspace(0, max(count - 1, 0), min(sheet_rows, count)).round().astype(int).tolist())
+        rows = [panel(f, labels) for k, f in enumerate(frames) if k in picks]
+        if not rows:
+            raise ValueError("the walk has no readable frames to show")
+        sheet = np.vstack(rows)
+        if labels is not None:
+            sheet = np.vstack([sheet, legend(labels, sheet.shape[1])])
+        cv2.imwrite(str(out), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+        return len(rows)
+    fourcc = cv2.VideoWriter_fourcc(*("mp4v" if out.suffix.lower() == ".mp4" else "MJPG"))
+    writer = None
+    n = 0
+    for f in frames:
+        row = panel(f, labels)
+        if writer is None:
+            writer = cv2.VideoWriter(str(out), fourcc, fps, (row.shape[1], row.shape[0]))
+            if not writer.isOpened():
+                raise ValueError(f"{out}: OpenCV cannot write this video type; use .mp4, .avi or .png")
+        writer.write(cv2.cvtColor(row, cv2.COLOR_RGB2BGR))
+        n += 1
+    if writer is not None:
+        writer.release()
+    return n

@@ -1,0 +1,1 @@
+"""Perception: segmentation models (torch), export (ONNX), runtime (onnxruntime only)."""

@@ -1,0 +1,146 @@
+"""The Camera base class and the one registry from CLI name to backend.
+
+Backends are imported lazily by module path, so listing cameras never imports an SDK. A
+backend whose SDK is missing says which pip extra (or install step) brings it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from devices.frame import Frame
+
+
+class CameraError(RuntimeError):
+    """A camera could not be opened or read; the message says what to do."""
+
+
+class EndOfStream(CameraError):  # noqa: N818 - an event, not a failure
+    """A finite source (a recorded walk, a synthetic walk of N frames) has no more frames."""
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    """An attached device a backend can open."""
+
+    backend: str
+    serial: str
+    model: str
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class Sdk:
+    """A camera SDK: the module a backend imports and how a person installs it."""
+
+    module: str
+    install: str
+
+    def available(self) -> bool:
+        try:
+            return importlib.util.find_spec(self.module) is not None
+        except (ImportError, ValueError):
+            return False
+
+    def require(self, backend: str) -> Any:
+        """Import the SDK module or raise a CameraError naming the install step."""
+        try:
+            return importlib.import_module(self.module)
+        except ImportError as exc:
+            raise CameraError(
+                f"camera '{backend}' needs the {self.module} module ({exc}); {self.install}"
+            ) from None
+
+
+#: The SDKs of the live cameras, by module name.
+SDKS: dict[str, Sdk] = {
+    "pyrealsense2": Sdk("pyrealsense2", "pip install 'assist[realsense]' (Debian: libusb-1.0-0)"),
+    "depthai": Sdk("depthai", "pip install 'assist[oak]'"),
+    "pyzed.sl": Sdk(
+        "pyzed.sl",
+        "install the ZED SDK (needs CUDA and an NVIDIA GPU) and run its get_python_api.py; "
+        "never `pip install pyzed`, an unrelated package that breaks `import pyzed.sl`",
+    ),
+}
+
+
+class Camera(ABC):
+    """An RGB-D source delivering `Frame`s: open, read, close; a context manager and iterator."""
+
+    #: Name in the registry.
+    name: ClassVar[str] = ""
+
+    @abstractmethod
+    def open(self) -> None: ...
+
+    @abstractmethod
+    def read(self) -> Frame:
+        """The next frame; raises EndOfStream at the end of a finite source."""
+
+    @abstractmethod
+    def close(self) -> None: ...
+
+    @classmethod
+    def list_devices(cls) -> list[DeviceInfo]:
+        """Attached devices this backend can open (none for file and synthetic backends)."""
+        return []
+
+    def __enter__(self) -> Camera:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __iter__(self) -> Iterator[Frame]:
+        while True:
+            try:
+                yield self.read()
+            except EndOfStream:
+                return
+
+
+@dataclass(frozen=True)
+class Backend:
+    """A registry entry: where the backend class lives and what it needs."""
+
+    module: str
+    cls: str
+    summary: str
+    sdk: str | None = None
+
+    def load(self) -> type[Camera]:
+        module = importlib.import_module(self.module)
+        cam: type[Camera] = getattr(module, self.cls)
+        return cam
+
+
+#: The one registry: CLI name -> backend.
+REGISTRY: dict[str, Backend] = {
+    "replay": Backend("devices.replay", "ReplayCamera", "a recorded walk folder or .mcap file"),
+    "synthetic": Backend(
+        "devices.synthetic.camera", "SyntheticCamera", "procedural street walks with ground truth"
+    ),
+}
+
+
+def backend(name: str) -> Backend:
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise CameraError(
+            f"unknown camera '{name}'; known cameras: {', '.join(sorted(REGISTRY))}"
+        ) from None
+
+
+def create_camera(name: str, **options: Any) -> Camera:
+    """Instantiate the backend registered as `name` with backend-specific options."""
+    entry = backend(name)
+    if entry.sdk is not None and not SDKS[entry.sdk].available():
+        SDKS[entry.sdk].require(name)
+    return entry.load()(**options)

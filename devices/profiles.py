@@ -1,0 +1,116 @@
+"""Camera profiles: optics, depth sensor model, mounting and imaging traits of each camera.
+
+Read from `config/cameras/NAME.yaml`. The synthetic world renders through a profile; live
+backends take their stream resolution and fps from it. Values for the four cameras of the
+ERF-PSPNet paper come from its Table 1; the rest is documented per file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from config import CONFIG_DIR
+from devices.frame import Intrinsics
+from devices.schema import ConfigError, load_yaml, spec
+
+
+@dataclass(frozen=True, kw_only=True)
+class DepthModel:
+    # Stereo baseline.
+    baseline_m: float = spec(range=(0.01, 1.0), unit="m")
+    # Closest valid depth.
+    min_m: float = spec(range=(0.05, 5.0), unit="m")
+    # Farthest valid depth.
+    max_m: float = spec(range=(1.0, 100.0), unit="m")
+    # Std of the disparity error; depth error grows as z^2 / (f * B) times this.
+    disparity_noise_px: float = spec(default=0.08, range=(0.0, 2.0), unit="px")
+    # Disparity quantisation step of the matcher (subpixel resolution).
+    disparity_step_px: float = spec(default=0.125, range=(0.0, 1.0), unit="px")
+    # Fraction of pixels lost to random blob-shaped holes.
+    hole_fraction: float = spec(default=0.02, range=(0.0, 0.8))
+    # Depth beyond which the map thins out (density falls linearly to max_m).
+    sparse_from_m: float = spec(default=8.0, range=(0.5, 100.0), unit="m")
+    # Local intensity std below which stereo matching fails (0 = never).
+    texture_threshold: float = spec(default=0.0, range=(0.0, 0.2))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Mount:
+    # Height of the optical centre above the ground the wearer stands on.
+    height_m: float = spec(range=(0.3, 2.5), unit="m")
+    # Downward pitch of the optical axis (positive looks down).
+    pitch_deg: float = spec(range=(-30.0, 60.0), unit="deg")
+    # Where it is worn: head (more sway and scanning) or chest (steadier).
+    worn_on: str = spec(default="head", choices=("head", "chest", "hand"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Imaging:
+    # Exposure time; with angular speed it sets motion-blur length.
+    exposure_ms: float = spec(default=8.0, range=(0.1, 100.0), unit="ms")
+    # Rolling-shutter readout time top to bottom (0 = global shutter).
+    readout_ms: float = spec(default=0.0, range=(0.0, 60.0), unit="ms")
+    # Per-channel gains applied after exposure (a bluish cast has blue > 1).
+    color_gain: tuple[float, float, float] = spec(default=(1.0, 1.0, 1.0), range=(0.3, 2.0))
+    # Strength of veiling glare and flare from bright light.
+    stray_light: float = spec(default=0.05, range=(0.0, 1.0))
+    # Exposure bias relative to auto exposure.
+    exposure_ev: float = spec(default=0.0, range=(-3.0, 3.0), unit="EV")
+    # Chance per walk segment of a strong overexposure episode.
+    overexposure_chance: float = spec(default=0.1, range=(0.0, 1.0))
+    # Std of sensor read noise on a 0-1 scale.
+    noise: float = spec(default=0.01, range=(0.0, 0.2))
+    # Defocus / lens softness as a Gaussian sigma at the native resolution.
+    blur_px: float = spec(default=0.4, range=(0.0, 5.0), unit="px")
+    # Corner darkening (0 = none, 1 = black corners).
+    vignetting: float = spec(default=0.2, range=(0.0, 1.0))
+    # Colour saturation factor of the camera's processing.
+    saturation: float = spec(default=1.0, range=(0.2, 2.0))
+
+
+@dataclass(frozen=True, kw_only=True)
+class CameraProfile:
+    # Profile name used on the command line.
+    name: str = spec()
+    # Device model, e.g. "Intel RealSense D435".
+    model: str = spec()
+    description: str = spec(default="")
+    # Stream resolution.
+    width: int = spec(range=(16, 4096), unit="px")
+    height: int = spec(range=(16, 4096), unit="px")
+    # Stream rate.
+    fps: float = spec(range=(1.0, 120.0), unit="Hz")
+    # Field of view of the colour image (depth is aligned to it).
+    hfov_deg: float = spec(range=(10.0, 170.0), unit="deg")
+    vfov_deg: float = spec(range=(10.0, 170.0), unit="deg")
+    depth: DepthModel = spec()
+    mount: Mount = spec()
+    imaging: Imaging = spec(default=Imaging())
+    # Where the numbers come from.
+    source: str = spec(default="")
+
+    def intrinsics(self, width: int | None = None, height: int | None = None) -> Intrinsics:
+        """Intrinsics at the stream resolution, or scaled to width x height."""
+        native = Intrinsics.from_fov(self.width, self.height, self.hfov_deg, self.vfov_deg)
+        if width is None and height is None:
+            return native
+        return native.scaled(width or self.width, height or self.height)
+
+
+def profile_names() -> list[str]:
+    return sorted(p.stem for p in (CONFIG_DIR / "cameras").glob("*.yaml"))
+
+
+@lru_cache(maxsize=32)
+def load_profile(name_or_path: str) -> CameraProfile:
+    """A shipped profile by name (config/cameras/NAME.yaml) or a YAML path."""
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        path = CONFIG_DIR / "cameras" / f"{name_or_path}.yaml"
+        if not path.exists():
+            raise ConfigError(
+                f"unknown camera profile '{name_or_path}'; shipped profiles: {profile_names()}"
+            )
+    return load_yaml(path, CameraProfile)

@@ -1,0 +1,192 @@
+"""One way to turn YAML into validated dataclasses, for every config in the product.
+
+It lives in `devices/` because that is the bottom of the import chain (app -> feedback ->
+assist -> devices): camera profiles, label sets, walk metadata and, later, feedback profiles
+all use it. A field's `metadata` may carry `range=(lo, hi)`, `choices=(...)` and `unit="m"`;
+an unknown key, a wrong type or a value out of range raises `ConfigError` naming the source
+file, the dotted field path, the value found and what was expected.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar, Union, get_args, get_origin, get_type_hints
+
+import yaml
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A config file or mapping does not match its schema. The message is one line for people."""
+
+
+def spec(
+    *,
+    default: Any = dataclasses.MISSING,
+    range: tuple[float, float] | None = None,
+    choices: tuple[Any, ...] | None = None,
+    unit: str = "",
+) -> Any:
+    """A dataclass field with validation metadata (range, choices, unit)."""
+    meta = {"range": range, "choices": choices, "unit": unit}
+    if isinstance(default, list | dict) or (
+        dataclasses.is_dataclass(default) and getattr(default, "__hash__", None) is None
+    ):
+        value = default
+        return dataclasses.field(default_factory=lambda: copy.deepcopy(value), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def from_dict(cls: type[T], data: Any, source: str, path: str = "") -> T:
+    """Build dataclass `cls` from a mapping, validating keys, types and ranges."""
+    where = path or "top level"
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: {where}: expected a mapping, found {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown key '{_join(path, str(unknown[0]))}'; "
+            f"expected one of: {', '.join(fields)}"
+        )
+    hints = get_type_hints(cls)
+    kwargs: dict[str, Any] = {}
+    for name, f in fields.items():
+        key_path = _join(path, name)
+        if name not in data:
+            has_default = (
+                f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+            )
+            if not has_default:
+                raise ConfigError(f"{source}: missing required key '{key_path}'")
+            continue
+        value = _convert(hints[name], data[name], source, key_path)
+        _check(f, value, source, key_path)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def load_yaml(path: Path | str, cls: type[T]) -> T:
+    """Read a YAML file into dataclass `cls`; errors name the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ConfigError(f"{path}: not valid YAML{line}: {getattr(exc, 'problem', exc)}") from None
+    return from_dict(cls, data if data is not None else {}, str(path))
+
+
+def to_dict(obj: Any) -> Any:
+    """A dataclass as plain YAML-ready values (tuples become lists)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, list | tuple):
+        return [to_dict(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
+    return obj
+
+
+def _join(path: str, name: str) -> str:
+    return f"{path}.{name}" if path else name
+
+
+def _describe(tp: Any) -> str:
+    return getattr(tp, "__name__", None) or str(tp).replace("typing.", "")
+
+
+def _convert(tp: Any, value: Any, source: str, path: str) -> Any:
+    origin = get_origin(tp)
+    if origin in (Union, types.UnionType):
+        options = get_args(tp)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _convert(option, value, source, path)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        raise ConfigError(
+            errors[0]
+            if len(errors) == 1
+            else f"{source}: '{path}' = {value!r}: "
+            f"expected {' or '.join(_describe(o) for o in options)}"
+        )
+    if origin is typing.Literal:
+        if value not in get_args(tp):
+            raise ConfigError(f"{source}: '{path}' = {value!r}: expected one of {get_args(tp)}")
+        return value
+    if dataclasses.is_dataclass(tp):
+        return from_dict(tp, value, source, path)  # type: ignore[arg-type]
+    if origin in (list, tuple):
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{source}: '{path}': expected a list, found {value!r}")
+        args = get_args(tp)
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(value) != len(args):
+                raise ConfigError(
+                    f"{source}: '{path}': expected {len(args)} values, found {len(value)}"
+                )
+            return tuple(
+                _convert(a, v, source, f"{path}[{i}]")
+                for i, (a, v) in enumerate(zip(args, value, strict=True))
+            )
+        item = args[0] if args else Any
+        items = [_convert(item, v, source, f"{path}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{source}: '{path}': expected a mapping, found {value!r}")
+        _, vt = get_args(tp) or (Any, Any)
+        return {str(k): _convert(vt, v, source, _join(path, str(k))) for k, v in value.items()}
+    if tp is Any:
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{source}: '{path}' = {value!r}: expected true or false")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{source}: '{path}' = {value!r}: expected a number")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{source}: '{path}' = {value!r}: expected a whole number")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{source}: '{path}' = {value!r}: expected text")
+        return value
+    return value
+
+
+def _check(f: dataclasses.Field[Any], value: Any, source: str, path: str) -> None:
+    lo_hi = f.metadata.get("range")
+    unit = f.metadata.get("unit") or ""
+    values = value if isinstance(value, tuple | list) else (value,)
+    if lo_hi is not None:
+        lo, hi = lo_hi
+        for v in values:
+            if isinstance(v, int | float) and not lo <= v <= hi:
+                u = f" {unit}" if unit else ""
+                raise ConfigError(
+                    f"{source}: '{path}' = {value!r}{u} is out of range; allowed {lo} to {hi}{u}"
+                )
+    choices = f.metadata.get("choices")
+    if choices is not None and value not in choices:
+        raise ConfigError(f"{source}: '{path}' = {value!r}: expected one of {list(choices)}")

@@ -1,0 +1,1 @@
+"""Feedback: planner, cue scheduling and renderers (sound, speech, haptics)."""
