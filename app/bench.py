@@ -44,12 +44,19 @@ def bench_synth(frames: int) -> list[dict[str, Any]]:
                     cam.read()
                     times.append(time.perf_counter() - t0)
             med = statistics.median(times)
-            results.append({
-                "suite": "synth", "profile": profile, "width": width, "height": height,
-                "frames": frames, "ms_median": round(1000 * med, 2),
-                "ms_p90": round(1000 * sorted(times)[int(0.9 * (len(times) - 1))], 2),
-                "fps": round(1.0 / med, 2), "fps_mean": round(len(times) / sum(times), 2),
-            })
+            results.append(
+                {
+                    "suite": "synth",
+                    "profile": profile,
+                    "width": width,
+                    "height": height,
+                    "frames": frames,
+                    "ms_median": round(1000 * med, 2),
+                    "ms_p90": round(1000 * sorted(times)[int(0.9 * (len(times) - 1))], 2),
+                    "fps": round(1.0 / med, 2),
+                    "fps_mean": round(len(times) / sum(times), 2),
+                }
+            )
     return results
 
 
@@ -59,7 +66,9 @@ def run_bench(args: argparse.Namespace) -> int:
     results = bench_synth(args.frames)
     print(f"{'profile':<9} {'size':>9} {'ms median':>10} {'ms p90':>8} {'frames/s':>9}")
     for r in results:
-        print(f"{r['profile']:<9} {r['width']}x{r['height']:<5} {r['ms_median']:>10.1f} {r['ms_p90']:>8.1f} {r['fps']:>9.1f}")
+        print(
+            f"{r['profile']:<9} {r['width']}x{r['height']:<5} {r['ms_median']:>10.1f} {r['ms_p90']:>8.1f} {r['fps']:>9.1f}"
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
         print(f"wrote {args.json}")

@@ -21,7 +21,9 @@ def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 320x240, got '{text}'") from None
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 320x240, got '{text}'"
+        ) from None
     if w < 16 or h < 16:
         raise argparse.ArgumentTypeError(f"size {text} is too small (at least 16x16)")
     return w, h
@@ -58,26 +60,47 @@ def cmd_synth(args: argparse.Namespace) -> int:
     from devices.walk import CameraInfo, Walk, WalkWriter, format_summary
 
     width, height = args.size if args.size else (None, None)
-    cam = SyntheticCamera(args.camera, seed=args.seed, frames=args.frames, width=width, height=height,
-                          fps=args.fps, ideal=args.ideal, steady=args.steady)
+    cam = SyntheticCamera(
+        args.camera,
+        seed=args.seed,
+        frames=args.frames,
+        width=width,
+        height=height,
+        fps=args.fps,
+        ideal=args.ideal,
+        steady=args.steady,
+    )
     out = Path(args.out)
     with cam:
         truth = cam.ground_truth()
         provenance = {
             "tool": "assist synth",
-            "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(
+                timespec="seconds"
+            ),
             "source": "synthetic",
             "seed": args.seed,
             "ideal_depth": args.ideal,
             "steady": args.steady,
         }
-        with WalkWriter(out, intrinsics=cam.intrinsics, fps=cam.fps,
-                        camera=CameraInfo(profile=cam.profile.name, model=cam.profile.model),
-                        labels="assist", color_format="png" if args.png else "jpg",
-                        provenance=provenance, overwrite=args.overwrite) as writer:
+        with WalkWriter(
+            out,
+            intrinsics=cam.intrinsics,
+            fps=cam.fps,
+            camera=CameraInfo(profile=cam.profile.name, model=cam.profile.model),
+            labels="assist",
+            color_format="png" if args.png else "jpg",
+            provenance=provenance,
+            overwrite=args.overwrite,
+        ) as writer:
             (out / "synthetic.json").write_text(json.dumps(truth, indent=1))
-            for frame in tqdm(cam, total=args.frames, desc=f"synth {cam.profile.name}", unit="frame",
-                              disable=args.quiet):
+            for frame in tqdm(
+                cam,
+                total=args.frames,
+                desc=f"synth {cam.profile.name}",
+                unit="frame",
+                disable=args.quiet,
+            ):
                 writer.write(frame)
     print(format_summary(Walk.open(out).summary()), end="")
     return 0
@@ -89,8 +112,10 @@ def cmd_walk_info(args: argparse.Namespace) -> int:
 
     rec = open_recording(args.walk)
     if not isinstance(rec, Walk):
-        print(f"{args.walk}: rosbag2/MCAP recording, {len(rec)} frames, "
-              f"{rec.intrinsics.width}x{rec.intrinsics.height}; `assist walk import` converts it")
+        print(
+            f"{args.walk}: rosbag2/MCAP recording, {len(rec)} frames, "
+            f"{rec.intrinsics.width}x{rec.intrinsics.height}; `assist walk import` converts it"
+        )
         return 0
     summary = rec.summary()
     if args.json:
@@ -109,7 +134,9 @@ def cmd_walk_view(args: argparse.Namespace) -> int:
     rec = open_recording(args.walk)
     labels = load_label_set(rec.meta.labels) if rec.meta.labels else None
     problems: list[FrameProblem] = []
-    frames = rec.frames(problems) if isinstance(rec, Walk) else (rec.frame(k) for k in range(len(rec)))
+    frames = (
+        rec.frames(problems) if isinstance(rec, Walk) else (rec.frame(k) for k in range(len(rec)))
+    )
     n = write_view(frames, Path(args.out), labels, rec.meta.fps, len(rec), args.rows)
     for p in problems:
         print(f"skipped: {p.message}", file=sys.stderr)
@@ -132,7 +159,9 @@ def cmd_walk_import(args: argparse.Namespace) -> int:
 
     src = Path(args.file)
     if not (src.suffix == ".mcap" or (src.is_dir() and (src / "metadata.yaml").exists())):
-        raise WalkError(f"{src}: cannot import this kind of file; supported: .mcap or a rosbag2 folder")
+        raise WalkError(
+            f"{src}: cannot import this kind of file; supported: .mcap or a rosbag2 folder"
+        )
     walk = import_mcap(src, args.out, progress=not args.quiet)
     print(format_summary(walk.summary()), end="")
     return 0
@@ -155,14 +184,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("cameras", help="list camera backends, attached devices, SDKs and profiles")
     p.set_defaults(fn=cmd_cameras)
 
-    p = sub.add_parser("synth", help="render a synthetic street walk with ground truth into a walk folder")
+    p = sub.add_parser(
+        "synth", help="render a synthetic street walk with ground truth into a walk folder"
+    )
     p.add_argument("--camera", default="d435", help="camera profile (config/cameras) [d435]")
     p.add_argument("--frames", type=int, default=300, help="number of frames [300]")
     p.add_argument("--seed", type=int, default=0, help="world, route and sensor seed [0]")
     p.add_argument("--out", required=True, help="walk folder to create")
-    p.add_argument("--size", type=_size, help="render size WIDTHxHEIGHT [the profile's stream size]")
+    p.add_argument(
+        "--size", type=_size, help="render size WIDTHxHEIGHT [the profile's stream size]"
+    )
     p.add_argument("--fps", type=float, help="frame rate [the profile's]")
-    p.add_argument("--ideal", action="store_true", help="exact depth: no noise, holes or range limits")
+    p.add_argument(
+        "--ideal", action="store_true", help="exact depth: no noise, holes or range limits"
+    )
     p.add_argument("--steady", action="store_true", help="no walking sway or head motion")
     p.add_argument("--png", action="store_true", help="store colour as PNG instead of JPEG")
     p.add_argument("--overwrite", action="store_true", help="replace an existing walk folder")
@@ -178,15 +213,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_walk_info)
     p = wsub.add_parser("view", help="video or contact sheet of colour | depth | labels")
     p.add_argument("walk", help="walk folder (or .mcap)")
-    p.add_argument("--out", required=True, help="output .mp4/.avi (every frame) or .png/.jpg (a sheet)")
+    p.add_argument(
+        "--out", required=True, help="output .mp4/.avi (every frame) or .png/.jpg (a sheet)"
+    )
     p.add_argument("--rows", type=int, default=6, help="frames on a contact sheet [6]")
     p.set_defaults(fn=cmd_walk_view)
-    p = wsub.add_parser("export", help="write a walk as rosbag2 with MCAP storage (Foxglove, Rerun)")
+    p = wsub.add_parser(
+        "export", help="write a walk as rosbag2 with MCAP storage (Foxglove, Rerun)"
+    )
     p.add_argument("walk", help="walk folder")
     p.add_argument("--out", required=True, help="rosbag2 folder to create")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_walk_export)
-    p = wsub.add_parser("import", help="convert a recording (.mcap / rosbag2 folder) into a walk folder")
+    p = wsub.add_parser(
+        "import", help="convert a recording (.mcap / rosbag2 folder) into a walk folder"
+    )
     p.add_argument("file", help="recording to convert")
     p.add_argument("--out", required=True, help="walk folder to create")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -202,8 +243,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     fn: Callable[[argparse.Namespace], int] = args.fn
     try:
         return fn(args)

@@ -30,7 +30,16 @@ def panel(frame: Frame, labels: LabelSet | None, max_m: float = 12.0) -> np.ndar
     text = f"frame {frame.index}  t={frame.t_s:.2f}s"
     scale = max(0.35, frame.color.shape[1] / 900)
     for color, thick in (((0, 0, 0), 3), ((255, 255, 255), 1)):
-        cv2.putText(row, text, (6, int(18 * scale / 0.45)), cv2.FONT_HERSHEY_SIMPLEX, scale, color, thick, cv2.LINE_AA)
+        cv2.putText(
+            row,
+            text,
+            (6, int(18 * scale / 0.45)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            scale,
+            color,
+            thick,
+            cv2.LINE_AA,
+        )
     return row
 
 
@@ -41,18 +50,29 @@ def legend(labels: LabelSet, width: int) -> np.ndarray:
     x = 6
     for c in labels.classes:
         cv2.rectangle(strip, (x, 5), (x + 12, 17), tuple(int(v) for v in c.color), -1)
-        cv2.putText(strip, c.name, (x + 16, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(
+            strip, c.name, (x + 16, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA
+        )
         x += 22 + 8 * len(c.name)
         if x > width - 60:
             break
     return strip
 
 
-def write_view(frames: Iterable[Frame], out: Path, labels: LabelSet | None, fps: float, count: int, sheet_rows: int = 6) -> int:
+def write_view(
+    frames: Iterable[Frame],
+    out: Path,
+    labels: LabelSet | None,
+    fps: float,
+    count: int,
+    sheet_rows: int = 6,
+) -> int:
     """A video (.mp4/.avi) of every frame, or a contact sheet (.png/.jpg) of `sheet_rows` frames."""
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() in (".png", ".jpg", ".jpeg"):
-        picks = set(np.linspace(0, max(count - 1, 0), min(sheet_rows, count)).round().astype(int).tolist())
+        picks = set(
+            np.linspace(0, max(count - 1, 0), min(sheet_rows, count)).round().astype(int).tolist()
+        )
         rows = [panel(f, labels) for k, f in enumerate(frames) if k in picks]
         if not rows:
             raise ValueError("the walk has no readable frames to show")
@@ -61,7 +81,7 @@ def write_view(frames: Iterable[Frame], out: Path, labels: LabelSet | None, fps:
             sheet = np.vstack([sheet, legend(labels, sheet.shape[1])])
         cv2.imwrite(str(out), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
         return len(rows)
-    fourcc = cv2.VideoWriter_fourcc(*("mp4v" if out.suffix.lower() == ".mp4" else "MJPG"))
+    fourcc = cv2.VideoWriter.fourcc(*("mp4v" if out.suffix.lower() == ".mp4" else "MJPG"))
     writer = None
     n = 0
     for f in frames:
@@ -69,7 +89,9 @@ def write_view(frames: Iterable[Frame], out: Path, labels: LabelSet | None, fps:
         if writer is None:
             writer = cv2.VideoWriter(str(out), fourcc, fps, (row.shape[1], row.shape[0]))
             if not writer.isOpened():
-                raise ValueError(f"{out}: OpenCV cannot write this video type; use .mp4, .avi or .png")
+                raise ValueError(
+                    f"{out}: OpenCV cannot write this video type; use .mp4, .avi or .png"
+                )
         writer.write(cv2.cvtColor(row, cv2.COLOR_RGB2BGR))
         n += 1
     if writer is not None:

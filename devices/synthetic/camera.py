@@ -103,7 +103,11 @@ class SyntheticCamera(Camera):
             labels = cv2.remap(labels, *maps, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
         sun_c = pose[:3, :3].T @ self.renderer.lighting.sun
         K = self.intrinsics
-        sun_px = (K.fx * sun_c[0] / sun_c[2] + K.cx, K.fy * sun_c[1] / sun_c[2] + K.cy) if sun_c[2] > 0.05 else None
+        sun_px = (
+            (K.fx * sun_c[0] / sun_c[2] + K.cx, K.fy * sun_c[1] / sun_c[2] + K.cy)
+            if sun_c[2] > 0.05
+            else None
+        )
         color = self.imaging.apply(radiance, t_s, motion, sun_px)
         if self.ideal:
             depth = np.where(np.isfinite(z), z, np.nan).astype(np.float32)
@@ -114,7 +118,7 @@ class SyntheticCamera(Camera):
         return Frame(
             color=color,
             depth=depth,
-            t_ns=int(round(t_s * 1e9)),
+            t_ns=round(t_s * 1e9),
             index=k,
             intrinsics=K,
             imu=Imu(gravity=gravity),
@@ -141,9 +145,14 @@ class SyntheticCamera(Camera):
                 "route_length_m": round(self.route.length_m, 2),
             },
             "hazards": [
-                {"s_m": round(h.s_m, 3), "x": round(h.x, 3), "y": round(h.y, 3), "step_m": round(h.step_m, 3), "kind": h.kind}
+                {
+                    "s_m": round(h.s_m, 3),
+                    "x": round(h.x, 3),
+                    "y": round(h.y, 3),
+                    "step_m": round(h.step_m, 3),
+                    "kind": h.kind,
+                }
                 for h in self.route.hazards
             ],
             "walking_speed_m_s": round(self.motion.speed_m_s, 3),
         }
-

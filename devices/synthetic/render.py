@@ -42,9 +42,13 @@ def random_lighting(rng: np.random.Generator) -> Lighting:
     overcast = bool(rng.random() < 0.2)
     elev = math.radians(float(rng.uniform(15.0, 70.0)))
     azim = float(rng.uniform(0, 2 * math.pi))
-    sun = np.array([math.cos(elev) * math.sin(azim), math.cos(elev) * math.cos(azim), math.sin(elev)])
+    sun = np.array(
+        [math.cos(elev) * math.sin(azim), math.cos(elev) * math.cos(azim), math.sin(elev)]
+    )
     if overcast:
-        return Lighting(sun, 0.6, 1.4, np.array([0.72, 0.74, 0.78]), np.array([0.85, 0.86, 0.88]), True)
+        return Lighting(
+            sun, 0.6, 1.4, np.array([0.72, 0.74, 0.78]), np.array([0.85, 0.86, 0.88]), True
+        )
     return Lighting(
         sun,
         float(rng.uniform(2.6, 3.4)),
@@ -104,10 +108,10 @@ class Rasterizer:
     def cover(self, pts: np.ndarray) -> tuple[int, int, int, int, np.ndarray] | None:
         """Pixels whose centres a screen polygon covers: its clipped bbox and a boolean mask."""
         W, H = self.width, self.height
-        x0 = max(int(math.floor(pts[:, 0].min())), 0)
-        x1 = min(int(math.ceil(pts[:, 0].max())) + 1, W)
-        y0 = max(int(math.floor(pts[:, 1].min())), 0)
-        y1 = min(int(math.ceil(pts[:, 1].max())) + 1, H)
+        x0 = max(math.floor(pts[:, 0].min()), 0)
+        x1 = min(math.ceil(pts[:, 0].max()) + 1, W)
+        y0 = max(math.floor(pts[:, 1].min()), 0)
+        y1 = min(math.ceil(pts[:, 1].max()) + 1, H)
         if x0 >= x1 or y0 >= y1:
             return None
         mask = self._mask[y0:y1, x0:x1]
@@ -138,7 +142,9 @@ class Rasterizer:
 class ShadowMap:
     """Orthographic depth map along the sun direction over a square region of the world."""
 
-    def __init__(self, world: World, lighting: Lighting, size_px: int = 768, extent_m: float = 80.0) -> None:
+    def __init__(
+        self, world: World, lighting: Lighting, size_px: int = 768, extent_m: float = 80.0
+    ) -> None:
         self.world = world
         self.l = lighting.sun
         up = np.array([0.0, 0.0, 1.0]) if abs(self.l[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
@@ -153,7 +159,10 @@ class ShadowMap:
         self.origin = np.zeros(2)
 
     def ensure(self, position: np.ndarray) -> None:
-        if self.center is not None and np.linalg.norm(position[:2] - self.center[:2]) < self.extent / 5:
+        if (
+            self.center is not None
+            and np.linalg.norm(position[:2] - self.center[:2]) < self.extent / 5
+        ):
             return
         self.center = position.copy()
         ab = np.array([position @ self.e1, position @ self.e2])
@@ -161,7 +170,9 @@ class ShadowMap:
         self.raster.clear()
         self.raster.depth.fill(-np.inf)
         world = self.world
-        near = np.linalg.norm(world.centers[:, :2] - position[:2], axis=1) - world.radii < self.extent
+        near = (
+            np.linalg.norm(world.centers[:, :2] - position[:2], axis=1) - world.radii < self.extent
+        )
         a_px = (np.arange(self.size) + 0.5) * self.res + self.origin[0]
         b_px = (np.arange(self.size) + 0.5) * self.res + self.origin[1]
         for k in np.nonzero(near)[0]:
@@ -174,11 +185,27 @@ class ShadowMap:
                 continue
             d = float(n @ poly.verts[0])
             n1, n2 = float(n @ self.e1), float(n @ self.e2)
-            pts = np.stack([(poly.verts @ self.e1 - self.origin[0]) / self.res - 0.5,
-                            (poly.verts @ self.e2 - self.origin[1]) / self.res - 0.5], axis=1)
+            pts = np.stack(
+                [
+                    (poly.verts @ self.e1 - self.origin[0]) / self.res - 0.5,
+                    (poly.verts @ self.e2 - self.origin[1]) / self.res - 0.5,
+                ],
+                axis=1,
+            )
 
-            def depth_fn(y0: int, y1: int, x0: int, x1: int, d: float = d, n1: float = n1, n2: float = n2, nl: float = nl) -> np.ndarray:
-                return ((d - n1 * a_px[None, x0:x1] - n2 * b_px[y0:y1, None]) / nl).astype(np.float32)
+            def depth_fn(
+                y0: int,
+                y1: int,
+                x0: int,
+                x1: int,
+                d: float = d,
+                n1: float = n1,
+                n2: float = n2,
+                nl: float = nl,
+            ) -> np.ndarray:
+                return ((d - n1 * a_px[None, x0:x1] - n2 * b_px[y0:y1, None]) / nl).astype(
+                    np.float32
+                )
 
             self.raster.fill_max(pts, depth_fn, int(k))
         self.padded = np.pad(self.raster.depth, 1, constant_values=-np.inf)
@@ -189,11 +216,17 @@ class ShadowMap:
         The bias grows with the slope of the surface to the sun (no acne on grazing walls).
         Outside the map everything is lit (the padded border holds -inf).
         """
-        a = (points @ self.e1.astype(np.float32) - np.float32(self.origin[0])) / np.float32(self.res) + np.float32(0.5)
-        b = (points @ self.e2.astype(np.float32) - np.float32(self.origin[1])) / np.float32(self.res) + np.float32(0.5)
+        a = (points @ self.e1.astype(np.float32) - np.float32(self.origin[0])) / np.float32(
+            self.res
+        ) + np.float32(0.5)
+        b = (points @ self.e2.astype(np.float32) - np.float32(self.origin[1])) / np.float32(
+            self.res
+        ) + np.float32(0.5)
         t = points @ self.l.astype(np.float32)
         cos_l = np.clip(normals @ self.l.astype(np.float32), 0.05, 1.0)
-        thresh = t + np.float32(0.04) + np.float32(1.5 * self.res) * np.sqrt(1 - cos_l * cos_l) / cos_l
+        thresh = (
+            t + np.float32(0.04) + np.float32(1.5 * self.res) * np.sqrt(1 - cos_l * cos_l) / cos_l
+        )
         np.clip(a, 0, self.size, out=a)
         np.clip(b, 0, self.size, out=b)
         a0, b0 = np.floor(a), np.floor(b)
@@ -281,9 +314,16 @@ class Renderer:
             V = K.fy * Vc[..., 1] / zc + K.cy
         simple = zmin >= NEAR_M
         # screen bounding boxes (exact for polygons wholly in front of the near plane)
-        off = simple & ((U.max(1) < -0.5) | (U.min(1) > K.width - 0.5) | (V.max(1) < -0.5) | (V.min(1) > K.height - 0.5))
+        off = simple & (
+            (U.max(1) < -0.5)
+            | (U.min(1) > K.width - 0.5)
+            | (V.max(1) < -0.5)
+            | (V.min(1) > K.height - 0.5)
+        )
         guard = 4.0 * max(K.width, K.height)
-        inside_guard = (np.abs(U - K.width / 2) < guard).all(1) & (np.abs(V - K.height / 2) < guard).all(1)
+        inside_guard = (np.abs(U - K.width / 2) < guard).all(1) & (
+            np.abs(V - K.height / 2) < guard
+        ).all(1)
         rx, ry = self.rays[..., 0], self.rays[..., 1]
         depth, pid = self.raster.depth, self.raster.pid
         nverts = world.nverts[vis]
@@ -297,16 +337,22 @@ class Renderer:
                 vc = _clip(Vc[j, : nverts[j]], 2, NEAR_M, True)
                 if len(vc) < 3:
                     continue
-                pts = np.stack([K.fx * vc[:, 0] / vc[:, 2] + K.cx, K.fy * vc[:, 1] / vc[:, 2] + K.cy], axis=1)
+                pts = np.stack(
+                    [K.fx * vc[:, 0] / vc[:, 2] + K.cx, K.fy * vc[:, 1] / vc[:, 2] + K.cy], axis=1
+                )
             if not (simple[j] and inside_guard[j]):
                 pts = self.raster.guard_clip(pts)
                 if len(pts) < 3:
                     continue
             bx0 = max(int(pts[:, 0].min()), 0)
-            bx1 = min(int(math.ceil(pts[:, 0].max())) + 1, K.width)
+            bx1 = min(math.ceil(pts[:, 0].max()) + 1, K.width)
             by0 = max(int(pts[:, 1].min()), 0)
-            by1 = min(int(math.ceil(pts[:, 1].max())) + 1, K.height)
-            if bx0 >= bx1 or by0 >= by1 or (zmin[j] > NEAR_M and zmin[j] > depth[by0:by1, bx0:bx1].max()):
+            by1 = min(math.ceil(pts[:, 1].max()) + 1, K.height)
+            if (
+                bx0 >= bx1
+                or by0 >= by1
+                or (zmin[j] > NEAR_M and zmin[j] > depth[by0:by1, bx0:bx1].max())
+            ):
                 continue  # off screen, or wholly behind what is already drawn
             box = self.raster.cover(pts)
             if box is None:
@@ -338,7 +384,9 @@ class Renderer:
             sky_col = L.sky_horizon + (L.sky_zenith - L.sky_horizon) * np.sqrt(elev)
             if not L.overcast:
                 cos_sun = np.clip(ds @ L.sun, -1, 1)[:, None]
-                sky_col = sky_col + 0.35 * np.power(np.clip(cos_sun, 0, 1), 64) + 8.0 * (cos_sun > 0.9996)
+                sky_col = (
+                    sky_col + 0.35 * np.power(np.clip(cos_sun, 0, 1), 64) + 8.0 * (cos_sun > 0.9996)
+                )
             out[sky] = sky_col * 1.2
         labels = np.full((H, W), SKY, np.uint8)
         hit_idx = np.flatnonzero(hit)
@@ -358,7 +406,9 @@ class Renderer:
             albedo = np.empty((ids.size, 3), np.float32)
             mats = self.mat[ids]
             order = np.argsort(mats, kind="stable")
-            bounds = np.concatenate([[0], np.cumsum(np.bincount(mats, minlength=len(self.materials)))])
+            bounds = np.concatenate(
+                [[0], np.cumsum(np.bincount(mats, minlength=len(self.materials)))]
+            )
             for m in np.nonzero(np.diff(bounds))[0]:
                 sel = order[bounds[m] : bounds[m + 1]]
                 name = self.materials[m]
@@ -376,13 +426,15 @@ class Renderer:
             amb = L.ambient * (0.55 + 0.45 * np.clip(n[:, 2], -0.5, 1)) * (1.0 - 0.25 * (1 - lit))
             rad = albedo * (L.sun_intensity * sun + amb)[:, None]
             haze = (1 - np.exp(-(z * rn) / 350.0))[:, None].astype(np.float32)
-            out.reshape(-1, 3)[hit_idx] = rad * (1 - haze) + haze * (L.sky_horizon * 1.2).astype(np.float32)
+            out.reshape(-1, 3)[hit_idx] = rad * (1 - haze) + haze * (L.sky_horizon * 1.2).astype(
+                np.float32
+            )
         return RenderOutput(out, depth, labels)
 
     def _paint(self, name: str, col: np.ndarray, P: np.ndarray, u: np.ndarray) -> np.ndarray:
         """White road paint: zebra bars across the walking direction, lane lines on the main road."""
         if name == "zebra":
-            paint = (np.mod(u, 1.0) < 0.5)
+            paint = np.mod(u, 1.0) < 0.5
         else:
             x, y = P[:, 0], P[:, 1]
             half = self.world.params.road_w / 2.0
@@ -393,4 +445,6 @@ class Renderer:
                 crossing |= (y > y0) & (y < y1)
             paint = (centre | edge) & ~crossing
         wear = np.clip(0.75 + 0.1 * np.sin(P[:, 0] * 7.1 + P[:, 1] * 3.3), 0, 1)[:, None]
-        return np.where(paint[:, None], wear * np.float32([0.8, 0.8, 0.78]), col).astype(np.float32)
+        return np.where(paint[:, None], wear * np.array([0.8, 0.8, 0.78], np.float32), col).astype(
+            np.float32
+        )

@@ -42,7 +42,7 @@ def _polyline(world: World, rng: np.random.Generator, length_m: float) -> np.nda
     y = 0.0
     travelled = 0.0
     obstacles = sorted(world.in_path, key=lambda o: o[1])
-    for (yb, yc), (cw_c, cw_w, _rm, _rc) in zip(world.intersections, world.crossings, strict=True):
+    for (yb, yc), (cw_c, _cw_w, _rm, _rc) in zip(world.intersections, world.crossings, strict=True):
         if yb < y:
             continue
         cross_main = rng.random() < 0.4 and cw_c - 6.0 > y
@@ -51,7 +51,12 @@ def _polyline(world: World, rng: np.random.Generator, length_m: float) -> np.nda
             if o_side == side and y + 3.0 < oy < stop - 3.0:
                 # step around: pass on the roomier side of the obstacle
                 du = 1.1 if ou < p.sidewalk_w / 2 else -1.1
-                for yy, uu in ((oy - 3.0, u), (oy - 1.2, ou + du), (oy + 1.2, ou + du), (oy + 3.0, u)):
+                for yy, uu in (
+                    (oy - 3.0, u),
+                    (oy - 1.2, ou + du),
+                    (oy + 1.2, ou + du),
+                    (oy + 3.0, u),
+                ):
                     pts.append((side * (half + uu), yy))
         if cross_main:
             pts.append((side * (half + u), cw_c - 2.0))
@@ -104,16 +109,19 @@ def build_route(world: World, rng: np.random.Generator, length_m: float) -> Rout
     heading = _smooth(heading, int(0.8 / STEP_M))
     s = np.arange(len(xy)) * STEP_M
     ground = world.ground_z(xy[:, 0], xy[:, 1])
-    hazards = []
+    hazards: list[Hazard] = []
     dz = np.diff(ground)
     half = world.params.road_w / 2.0
-    for k in np.nonzero(np.abs(dz) >= 0.05)[0]:
+    for k in (int(i) for i in np.nonzero(np.abs(dz) >= 0.05)[0]):
         # merge consecutive samples of one step (a step spans one sample; ramps never reach 5 cm)
         step = float(ground[min(k + 3, len(ground) - 1)] - ground[max(k - 2, 0)])
         if abs(step) < 0.08 or (hazards and s[k] - hazards[-1].s_m < 0.2):
             continue
         x, y = xy[k]
-        at_curb = abs(abs(x) - half) < 0.1 or min(ground[max(k - 2, 0)], ground[min(k + 3, len(ground) - 1)]) < 0.01
+        at_curb = (
+            abs(abs(x) - half) < 0.1
+            or min(ground[max(k - 2, 0)], ground[min(k + 3, len(ground) - 1)]) < 0.01
+        )
         hazards.append(Hazard(float(s[k]), float(x), float(y), step, "curb" if at_curb else "step"))
     return Route(xy=xy, s_m=s, heading=heading, ground=ground, hazards=hazards)
 
@@ -187,7 +195,10 @@ def camera_pose(
     fwd = math.cos(theta) * h - math.sin(theta) * up
     down = -math.sin(theta) * h - math.cos(theta) * up
     right = np.cross(h, up)
-    right, down = (math.cos(phi) * right + math.sin(phi) * down, -math.sin(phi) * right + math.cos(phi) * down)
+    right, down = (
+        math.cos(phi) * right + math.sin(phi) * down,
+        -math.sin(phi) * right + math.cos(phi) * down,
+    )
     pose = np.eye(4)
     pose[:3, 0], pose[:3, 1], pose[:3, 2] = right, down, fwd
     pose[:3, 3] = (x, y, z)

@@ -30,20 +30,26 @@ class Episode:
     ev: float
 
 
-def exposure_schedule(profile: CameraProfile, rng: np.random.Generator, duration_s: float) -> list[Episode]:
+def exposure_schedule(
+    profile: CameraProfile, rng: np.random.Generator, duration_s: float
+) -> list[Episode]:
     """Overexposure episodes (e.g. walking out of shade into low sun), one chance per 10 s."""
     episodes = []
-    for k in range(int(math.ceil(duration_s / 10.0))):
+    for k in range(math.ceil(duration_s / 10.0)):
         if rng.random() < profile.imaging.overexposure_chance:
             start = 10.0 * k + float(rng.uniform(0, 7))
-            episodes.append(Episode(start, start + float(rng.uniform(1.0, 3.0)), float(rng.uniform(1.2, 2.2))))
+            episodes.append(
+                Episode(start, start + float(rng.uniform(1.0, 3.0)), float(rng.uniform(1.2, 2.2)))
+            )
     return episodes
 
 
 class ImagingModel:
     """Turns linear radiance into the camera's 8-bit RGB, frame after frame (AE has state)."""
 
-    def __init__(self, profile: CameraProfile, K: Intrinsics, rng: np.random.Generator, duration_s: float) -> None:
+    def __init__(
+        self, profile: CameraProfile, K: Intrinsics, rng: np.random.Generator, duration_s: float
+    ) -> None:
         self.p = profile.imaging
         self.K = K
         self.scale = K.width / profile.width  # render size relative to the stream size
@@ -81,16 +87,26 @@ class ImagingModel:
         if readout <= 0 or not np.any(motion_px_s):
             return None
         frac = (self.rows / self.K.height - 0.5) * readout
-        return (self.cols - motion_px_s[0] * frac).astype(np.float32), (self.rows - motion_px_s[1] * frac).astype(np.float32)
+        return (self.cols - motion_px_s[0] * frac).astype(np.float32), (
+            self.rows - motion_px_s[1] * frac
+        ).astype(np.float32)
 
-    def apply(self, radiance: np.ndarray, t_s: float, motion_px_s: np.ndarray, sun_px: tuple[float, float] | None) -> np.ndarray:
+    def apply(
+        self,
+        radiance: np.ndarray,
+        t_s: float,
+        motion_px_s: np.ndarray,
+        sun_px: tuple[float, float] | None,
+    ) -> np.ndarray:
         p = self.p
         img = radiance
         # auto exposure towards mid grey (log-average luminance), adapting over a few frames
-        lum = img @ np.float32([0.2126, 0.7152, 0.0722])
+        lum = img @ np.array([0.2126, 0.7152, 0.0722], np.float32)
         key = float(np.exp(np.mean(np.log(np.clip(lum, 1e-4, None)))))
         target = 0.16 / max(key, 1e-4)
-        self.ae_gain = target if self.ae_gain is None else self.ae_gain * (target / self.ae_gain) ** 0.35
+        self.ae_gain = (
+            target if self.ae_gain is None else self.ae_gain * (target / self.ae_gain) ** 0.35
+        )
         img = img * np.float32(self.ae_gain * 2.0 ** self.ev_at(t_s))
         # stray light: veiling glare from bright areas, flare around the sun
         if p.stray_light > 0:
@@ -98,11 +114,13 @@ class ImagingModel:
             glare = cv2.resize(cv2.GaussianBlur(small, (0, 0), 6), (self.K.width, self.K.height))
             img = img + np.float32(p.stray_light * 1.5) * glare
             if sun_px is not None:
-                d2 = ((self.cols - sun_px[0]) ** 2 + (self.rows - sun_px[1]) ** 2) / (self.K.width**2)
+                d2 = ((self.cols - sun_px[0]) ** 2 + (self.rows - sun_px[1]) ** 2) / (
+                    self.K.width**2
+                )
                 img = img + np.float32(p.stray_light * 2.0) * np.exp(-d2 / 0.02)[..., None]
-        img = img * np.float32(p.color_gain)
+        img = img * np.array(p.color_gain, np.float32)
         if p.saturation != 1.0:
-            grey = (img @ np.float32([0.299, 0.587, 0.114]))[..., None]
+            grey = (img @ np.array([0.299, 0.587, 0.114], np.float32))[..., None]
             img = grey + np.float32(p.saturation) * (img - grey)
         img = img * self.vignette
         # motion blur over the exposure time
@@ -114,7 +132,7 @@ class ImagingModel:
             c = n // 2
             ux, uy = blur / length
             for s in np.linspace(-length / 2, length / 2, 2 * n):
-                kernel[int(round(c + uy * s)), int(round(c + ux * s))] += 1
+                kernel[round(c + uy * s), round(c + ux * s)] += 1
             img = cv2.filter2D(img, -1, kernel / kernel.sum())
         sigma = p.blur_px * self.scale
         if sigma > 0.25:
@@ -147,8 +165,10 @@ class DepthModel:
         finite = np.isfinite(z)
         with np.errstate(divide="ignore"):
             disp = np.where(finite, fb / z, 0.0).astype(np.float32)  # native pixels
-        noise = self.rng.standard_normal(z.shape, dtype=np.float32)
-        noise = 0.6 * cv2.GaussianBlur(noise, (0, 0), 1.5) * 2.5 + 0.4 * noise
+        white = self.rng.standard_normal(z.shape, dtype=np.float32)
+        smooth = cv2.GaussianBlur(white, (0, 0), 1.5)
+        smooth = smooth / (smooth.std() + 1e-8)
+        noise = 0.8 * smooth + 0.6 * white  # unit std, correlated over a few pixels like SGM
         d = disp + p.disparity_noise_px * noise
         if p.disparity_step_px > 0:
             d = np.round(d / p.disparity_step_px) * p.disparity_step_px
@@ -172,7 +192,9 @@ class DepthModel:
         thin = np.clip(far, 0, 1) * 0.9
         out[np.roll(self.thin_field, -shift, axis=0) * 0.25 + 0.5 < thin] = np.nan
         if p.texture_threshold > 0:
-            grey = color.astype(np.float32) @ np.float32([0.299 / 255, 0.587 / 255, 0.114 / 255])
+            grey = color.astype(np.float32) @ np.array(
+                [0.299 / 255, 0.587 / 255, 0.114 / 255], np.float32
+            )
             mean = cv2.blur(grey, (9, 9))
             std = np.sqrt(np.clip(cv2.blur(grey * grey, (9, 9)) - mean * mean, 0, None))
             out[(std < p.texture_threshold) | (grey > 0.985)] = np.nan

@@ -35,7 +35,9 @@ def fractal(rng: np.random.Generator, n: int, beta: float = 2.0, lo: float = 1.0
     return (out - out.mean()) / (out.std() + 1e-8)
 
 
-def _rgb(base: tuple[float, float, float], shade: np.ndarray, tint_w: float | np.ndarray = 1.0) -> np.ndarray:
+def _rgb(
+    base: tuple[float, float, float], shade: np.ndarray, tint_w: float | np.ndarray = 1.0
+) -> np.ndarray:
     n = shade.shape[0]
     out = np.empty((n, n, 4), np.float32)
     for c in range(3):
@@ -67,11 +69,15 @@ def make_textures(rng: np.random.Generator, n: int = 256) -> dict[str, Texture]:
     # Pavers: square or rectangular slabs, each its own brightness.
     cells = int(rng.choice([4, 6, 8]))
     slab = _grid(n, cells, 0.05)
-    ids = (np.arange(n) * cells // n)
-    per_slab = rng.uniform(0.85, 1.15, (cells, cells)).astype(np.float32)[ids[:, None], ids[None, :]]
+    ids = np.arange(n) * cells // n
+    per_slab = rng.uniform(0.85, 1.15, (cells, cells)).astype(np.float32)[
+        ids[:, None], ids[None, :]
+    ]
     pave_tone = float(rng.uniform(0.35, 0.6))
     paver = pave_tone * (0.55 + 0.45 * slab) * per_slab * (1 + 0.1 * noise(1.0) + 0.08 * noise(2.5))
-    pave_col = [(1.0, 0.97, 0.92), (0.95, 0.95, 0.97), (1.0, 0.85, 0.78), (0.9, 0.9, 0.88)][int(rng.integers(4))]
+    pave_col = [(1.0, 0.97, 0.92), (0.95, 0.95, 0.97), (1.0, 0.85, 0.78), (0.9, 0.9, 0.88)][
+        int(rng.integers(4))
+    ]
     T["paving"] = Texture([_rgb(pave_col, paver, 0.0)], cells * float(rng.uniform(0.3, 0.5)))
     stone = float(rng.uniform(0.5, 0.68)) * (1 + 0.12 * noise(0.8) + 0.06 * noise(2.2))
     joints = ((np.arange(n) * 2 / n) % 1.0 > 0.01)[None, :].astype(np.float32)
@@ -79,7 +85,9 @@ def make_textures(rng: np.random.Generator, n: int = 256) -> dict[str, Texture]:
     g = 0.22 * (1 + 0.25 * noise(0.8) + 0.25 * noise(2.4))
     grass_col = [(0.35, 0.6, 0.2), (0.45, 0.58, 0.25), (0.55, 0.55, 0.3)][int(rng.integers(3))]
     T["grass"] = Texture([_rgb(grass_col, g, 0.0)], 3.0)
-    T["concrete"] = Texture([_rgb((0.9, 0.9, 0.88), 0.5 * (1 + 0.1 * noise(1.0) + 0.1 * noise(2.8)), 0.0)], 4.0)
+    T["concrete"] = Texture(
+        [_rgb((0.9, 0.9, 0.88), 0.5 * (1 + 0.1 * noise(1.0) + 0.1 * noise(2.8)), 0.0)], 4.0
+    )
     # Facades: plaster with a grid of windows, two floors and two bays per tile.
     plaster = 0.75 * (1 + 0.06 * noise(1.2) + 0.05 * noise(2.8))
     yy, xx = np.mgrid[0:n, 0:n].astype(np.float32) / n
@@ -88,7 +96,9 @@ def make_textures(rng: np.random.Generator, n: int = 256) -> dict[str, Texture]:
     frame = (bay > 0.25) & (bay < 0.75) & (floor > 0.27) & (floor < 0.85) & ~win
     glass = 0.08 + 0.1 * np.clip(yy * 2 % 1.0, 0, 1) + 0.03 * noise(1.5)
     fac = _rgb((1, 1, 1), plaster, 1.0)
-    fac[win] = np.stack([glass[win] * 0.8, glass[win] * 0.9, glass[win] * 1.05, np.zeros(win.sum())], axis=1)
+    fac[win] = np.stack(
+        [glass[win] * 0.8, glass[win] * 0.9, glass[win] * 1.05, np.zeros(win.sum())], axis=1
+    )
     fac[frame] = (0.85, 0.85, 0.85, 0.0)
     T["facade"] = Texture([fac], 6.0)
     T["roof"] = Texture([_rgb((0.4, 0.38, 0.36), 0.8 * (1 + 0.1 * noise(1.5)), 0.0)], 4.0)
@@ -102,7 +112,11 @@ def make_textures(rng: np.random.Generator, n: int = 256) -> dict[str, Texture]:
     T["plastic"] = Texture([flat(0.8)], 1.0)
     T["wood"] = Texture([_rgb((0.5, 0.33, 0.2), 1 + 0.2 * noise(0.4), 0.0)], 1.0)
     stripes = ((xx + yy) * 4 % 1.0) < 0.5
-    bar = np.where(stripes[..., None], np.float32([0.85, 0.1, 0.08, 0]), np.float32([0.92, 0.92, 0.92, 0]))
+    bar = np.where(
+        stripes[..., None],
+        np.array([0.85, 0.1, 0.08, 0], np.float32),
+        np.array([0.92, 0.92, 0.92, 0], np.float32),
+    )
     T["barrier"] = Texture([bar.astype(np.float32)], 1.0)
     T["carpaint"] = Texture([flat(0.85, 0.02)], 2.0)
     T["glass"] = Texture([_rgb((0.12, 0.14, 0.17), 1 + 0.3 * yy, 0.0)], 1.5)
@@ -137,7 +151,12 @@ def sample(tex: Texture, u_m: np.ndarray, v_m: np.ndarray, footprint_m: np.ndarr
         my = np.zeros(rows * cols, np.float32)
         mx[:k] = np.mod(u_m[sel] * scale, n)
         my[:k] = np.mod(v_m[sel] * scale, n)
-        got = cv2.remap(img, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_WRAP)
+        got = cv2.remap(
+            img,
+            mx.reshape(rows, cols),
+            my.reshape(rows, cols),
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_WRAP,
+        )
         out[sel] = got.reshape(-1, 4)[:k]
     return out

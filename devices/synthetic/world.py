@@ -14,6 +14,7 @@ answers the true walking height anywhere (used for the route, the hazards and th
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +23,9 @@ from devices.labels import load_label_set
 
 _L = load_label_set("assist")
 ROAD, SIDEWALK, CURB, CROSSWALK = (_L.id_of(n) for n in ("road", "sidewalk", "curb", "crosswalk"))
-TERRAIN, BUILDING, VEGETATION, POLE = (_L.id_of(n) for n in ("terrain", "building", "vegetation", "pole"))
+TERRAIN, BUILDING, VEGETATION, POLE = (
+    _L.id_of(n) for n in ("terrain", "building", "vegetation", "pole")
+)
 VEHICLE, PERSON, SKY, OBSTACLE = (_L.id_of(n) for n in ("vehicle", "person", "sky", "obstacle"))
 
 CURB_STONE_M = 0.15  # width of the curb stone on top of the sidewalk edge
@@ -154,14 +157,37 @@ class World:
 # Builders
 
 
-def quad(p0, p1, p2, p3, label, material, tint=(1, 1, 1), axis_u=None, shadow=True) -> Poly:  # type: ignore[no-untyped-def]
-    verts = np.array([p0, p1, p2, p3], float)
-    keep = [0] + [i for i in range(1, 4) if np.linalg.norm(verts[i] - verts[i - 1]) > 1e-9]
+def quad(
+    p0: Sequence[float],
+    p1: Sequence[float],
+    p2: Sequence[float],
+    p3: Sequence[float],
+    label: int,
+    material: str,
+    tint: Sequence[float] = (1.0, 1.0, 1.0),
+    axis_u: Sequence[float] | None = None,
+    shadow: bool = True,
+) -> Poly:
+    return face([p0, p1, p2, p3], label, material, tint, axis_u, shadow)
+
+
+def face(
+    points: Sequence[Sequence[float]],
+    label: int,
+    material: str,
+    tint: Sequence[float] = (1.0, 1.0, 1.0),
+    axis_u: Sequence[float] | None = None,
+    shadow: bool = True,
+) -> Poly:
+    """A planar polygon from 3+ points (repeated consecutive points are dropped)."""
+    verts = np.array(points, float)
+    keep = [0] + [i for i in range(1, len(verts)) if np.linalg.norm(verts[i] - verts[i - 1]) > 1e-9]
     verts = verts[keep]
     if len(verts) > 3 and np.linalg.norm(verts[-1] - verts[0]) < 1e-9:
         verts = verts[:-1]
     au = None if axis_u is None else np.asarray(axis_u, float)
-    return Poly(verts, label, material, tuple(tint), au, None, shadow)  # type: ignore[arg-type]
+    t = (float(tint[0]), float(tint[1]), float(tint[2]))
+    return Poly(verts, label, material, t, au, None, shadow)
 
 
 def box(
@@ -179,13 +205,16 @@ def box(
     bottom: bool = False,
 ) -> None:
     """An axis-aligned box: four sides and a top (and a bottom for floating boxes)."""
+    x0, x1 = min(x0, x1), max(x0, x1)
     start = len(world.polys)
     c = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
     for (ax, ay), (bx, by) in zip(c, c[1:] + c[:1], strict=True):
-        world.add(quad((ax, ay, z0), (bx, by, z0), (bx, by, z1), (ax, ay, z1), label, material, tint))
-    world.add(quad(*[(x, y, z1) for x, y in c], label, top_material or material, tint))
+        world.add(
+            quad((ax, ay, z0), (bx, by, z0), (bx, by, z1), (ax, ay, z1), label, material, tint)
+        )
+    world.add(face([(x, y, z1) for x, y in c], label, top_material or material, tint))
     if bottom:
-        world.add(quad(*[(x, y, z0) for x, y in c], label, material, tint))
+        world.add(face([(x, y, z0) for x, y in c], label, material, tint))
     world.solid_from(start, ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
 
 
@@ -207,31 +236,54 @@ def prism(
     ang = np.linspace(0, 2 * math.pi, sides, endpoint=False)
     pts = [(x + r * math.cos(a), y + r * math.sin(a)) for a in ang]
     for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=True):
-        world.add(quad((ax, ay, z0), (bx, by, z0), (bx, by, z1), (ax, ay, z1), label, material, tint))
+        world.add(
+            quad((ax, ay, z0), (bx, by, z0), (bx, by, z1), (ax, ay, z1), label, material, tint)
+        )
     if top:
         world.add(Poly(np.array([(px, py, z1) for px, py in pts]), label, material, tint))
     world.solid_from(start, (x, y, (z0 + z1) / 2))
 
 
 FACADE_TINTS = [
-    (0.92, 0.86, 0.74), (0.85, 0.85, 0.82), (0.72, 0.42, 0.34), (0.95, 0.90, 0.62),
-    (0.70, 0.78, 0.85), (0.60, 0.58, 0.55), (0.88, 0.72, 0.60), (0.95, 0.95, 0.93),
+    (0.92, 0.86, 0.74),
+    (0.85, 0.85, 0.82),
+    (0.72, 0.42, 0.34),
+    (0.95, 0.90, 0.62),
+    (0.70, 0.78, 0.85),
+    (0.60, 0.58, 0.55),
+    (0.88, 0.72, 0.60),
+    (0.95, 0.95, 0.93),
 ]
 CAR_TINTS = [
-    (0.8, 0.1, 0.1), (0.1, 0.2, 0.6), (0.85, 0.85, 0.85), (0.12, 0.12, 0.12),
-    (0.5, 0.5, 0.52), (0.9, 0.9, 0.92), (0.1, 0.35, 0.2), (0.7, 0.55, 0.2),
+    (0.8, 0.1, 0.1),
+    (0.1, 0.2, 0.6),
+    (0.85, 0.85, 0.85),
+    (0.12, 0.12, 0.12),
+    (0.5, 0.5, 0.52),
+    (0.9, 0.9, 0.92),
+    (0.1, 0.35, 0.2),
+    (0.7, 0.55, 0.2),
 ]
 CLOTH_TINTS = [
-    (0.15, 0.15, 0.2), (0.6, 0.1, 0.1), (0.2, 0.3, 0.6), (0.8, 0.75, 0.6),
-    (0.3, 0.5, 0.3), (0.9, 0.9, 0.9), (0.5, 0.35, 0.25), (0.8, 0.5, 0.1),
+    (0.15, 0.15, 0.2),
+    (0.6, 0.1, 0.1),
+    (0.2, 0.3, 0.6),
+    (0.8, 0.75, 0.6),
+    (0.3, 0.5, 0.3),
+    (0.9, 0.9, 0.9),
+    (0.5, 0.35, 0.25),
+    (0.8, 0.5, 0.1),
 ]
 SKIN_TINTS = [(0.95, 0.8, 0.7), (0.75, 0.55, 0.42), (0.45, 0.32, 0.24), (0.9, 0.72, 0.58)]
 
 
-def _pick(rng: np.random.Generator, options: list[tuple[float, float, float]]) -> tuple[float, float, float]:
+def _pick(
+    rng: np.random.Generator, options: list[tuple[float, float, float]]
+) -> tuple[float, float, float]:
     base = options[int(rng.integers(len(options)))]
     jitter = rng.uniform(0.9, 1.1, 3)
-    return tuple(float(min(1.0, b * j)) for b, j in zip(base, jitter, strict=True))  # type: ignore[return-value]
+    r, g, b = (float(min(1.0, c * j)) for c, j in zip(base, jitter, strict=True))
+    return (r, g, b)
 
 
 def build_world(seed: int, length_m: float) -> World:
@@ -245,7 +297,7 @@ def build_world(seed: int, length_m: float) -> World:
         cross_w=float(rng.uniform(7.0, 10.0)),
         route_u=0.0,
     )
-    params.route_u = float(rng.uniform(1.4, params.sidewalk_w - 1.3))
+    params.route_u = float(rng.uniform(1.7, params.sidewalk_w - 1.3))
     world = World(params=params)
     half = params.road_w / 2.0
     y = -35.0
@@ -257,19 +309,20 @@ def build_world(seed: int, length_m: float) -> World:
         blocks.append((y, y + blen))
         y += blen + params.cross_w
     world.y_max = y + 60.0
-    for k, (ya, yb) in enumerate(blocks):
+    for _ya, yb in blocks:
         world.intersections.append((yb, yb + params.cross_w))
         cw_w = float(rng.uniform(3.0, 4.0))
-        cw_c = yb - float(rng.uniform(1.2, 2.5)) - cw_w / 2.0
+        cw_c = yb - float(rng.uniform(1.6, 2.5)) - cw_w / 2.0
         ramps_main = bool(rng.random() < 0.65)
         ramps_cross = bool(rng.random() < 0.6)
         world.crossings.append((cw_c, cw_w, ramps_main, ramps_cross))
-        del k
     # Road surfaces: the main road in 10 m tiles, the cross streets out to 70 m each side.
     y0 = world.y_min
     while y0 < world.y_max:
         y1 = min(y0 + 10.0, world.y_max)
-        world.add(quad((-half, y0, 0), (half, y0, 0), (half, y1, 0), (-half, y1, 0), ROAD, "road_main"))
+        world.add(
+            quad((-half, y0, 0), (half, y0, 0), (half, y1, 0), (-half, y1, 0), ROAD, "road_main")
+        )
         y0 = y1
     for yb, yc in world.intersections:
         for s in (1, -1):
@@ -277,26 +330,76 @@ def build_world(seed: int, length_m: float) -> World:
                 xa, xb = s * x0, s * min(x0 + 10.0, half + 70.0)
                 world.add(quad((xa, yb, 0), (xb, yb, 0), (xb, yc, 0), (xa, yc, 0), ROAD, "road"))
             # a facade closing the view down the cross street
-            box(world, *sorted((s * (half + 70.0), s * (half + 75.0))), yb - 20.0, yc + 20.0, 0.0,
-                float(rng.uniform(10, 20)), BUILDING, "facade", _pick(rng, FACADE_TINTS))
+            box(
+                world,
+                s * (half + 70.0),
+                s * (half + 75.0),
+                yb - 20.0,
+                yc + 20.0,
+                0.0,
+                float(rng.uniform(10, 20)),
+                BUILDING,
+                "facade",
+                _pick(rng, FACADE_TINTS),
+            )
     # A facade far ahead so the road does not end in empty sky.
-    box(world, -half - 40.0, half + 40.0, world.y_max, world.y_max + 5.0, 0.0, 18.0, BUILDING,
-        "facade", _pick(rng, FACADE_TINTS))
+    box(
+        world,
+        -half - 40.0,
+        half + 40.0,
+        world.y_max,
+        world.y_max + 5.0,
+        0.0,
+        18.0,
+        BUILDING,
+        "facade",
+        _pick(rng, FACADE_TINTS),
+    )
     # Crosswalk paint.
     for (yb, yc), (cw_c, cw_w, _rm, _rc) in zip(world.intersections, world.crossings, strict=True):
         ya_, yb_ = cw_c - cw_w / 2, cw_c + cw_w / 2
-        world.add(quad((-half, ya_, PAINT_M), (half, ya_, PAINT_M), (half, yb_, PAINT_M), (-half, yb_, PAINT_M),
-                       CROSSWALK, "zebra", axis_u=(1, 0, 0), shadow=False))
+        world.add(
+            quad(
+                (-half, ya_, PAINT_M),
+                (half, ya_, PAINT_M),
+                (half, yb_, PAINT_M),
+                (-half, yb_, PAINT_M),
+                CROSSWALK,
+                "zebra",
+                axis_u=(1, 0, 0),
+                shadow=False,
+            )
+        )
         for s in (1, -1):
             u0, u1 = params.route_u - 1.6, params.route_u + 1.6
             xa, xb = sorted((s * (half + u0), s * (half + u1)))
-            world.add(quad((xa, yb, PAINT_M), (xb, yb, PAINT_M), (xb, yc, PAINT_M), (xa, yc, PAINT_M),
-                           CROSSWALK, "zebra", axis_u=(0, 1, 0), shadow=False))
+            world.add(
+                quad(
+                    (xa, yb, PAINT_M),
+                    (xb, yb, PAINT_M),
+                    (xb, yc, PAINT_M),
+                    (xa, yc, PAINT_M),
+                    CROSSWALK,
+                    "zebra",
+                    axis_u=(0, 1, 0),
+                    shadow=False,
+                )
+            )
     for s in (1, -1):
         for k, (ya, yb) in enumerate(blocks):
             cw_c, cw_w, ramps_main, ramps_cross = world.crossings[k]
             prev_ramps_cross = world.crossings[k - 1][3] if k > 0 else False
-            _sidewalk_block(world, rng, s, ya, yb, (cw_c, cw_w, ramps_main), ramps_cross, prev_ramps_cross, k == 0)
+            _sidewalk_block(
+                world,
+                rng,
+                s,
+                ya,
+                yb,
+                (cw_c, cw_w, ramps_main),
+                ramps_cross,
+                prev_ramps_cross,
+                k == 0,
+            )
             _buildings(world, rng, s, ya, yb)
             _furniture(world, rng, s, ya, yb, (cw_c, cw_w))
             _parked_cars(world, rng, s, ya, yb, cw_c - cw_w / 2 - 2.0)
@@ -363,10 +466,10 @@ def _sidewalk_block(
             u0, u1, y0, y1 = us_l[i], us_l[i + 1], ys_l[j], ys_l[j + 1]
             a, b, c, kind = plane((u0 + u1) / 2, (y0 + y1) / 2)
             cells[i, j] = (a, b, c, kind)
-            z = lambda u, y: a * u + b * y + c  # noqa: E731
             label = CURB if kind == "curb" else SIDEWALK
             mat = "curbstone" if kind == "curb" else "paving"
-            world.add(quad(*(to_world(u, y, z(u, y)) for u, y in ((u0, y0), (u1, y0), (u1, y1), (u0, y1))), label, mat))
+            corners = ((u0, y0), (u1, y0), (u1, y1), (u0, y1))
+            world.add(face([to_world(u, y, a * u + b * y + c) for u, y in corners], label, mat))
             # walking-surface cell in world coordinates: u = s*x - half
             xa, xb = sorted((s * (half + u0), s * (half + u1)))
             world.cells.append(Cell(xa, xb, y0, y1, s * a, b, c - a * half))
@@ -375,7 +478,13 @@ def _sidewalk_block(
         a, b, c, _ = cells[i, j]
         return a * u + b * y + c
 
-    def side(p0: tuple[float, float, float], p1: tuple[float, float, float], z0a: float, z0b: float, label: int) -> None:
+    def side(
+        p0: tuple[float, float, float],
+        p1: tuple[float, float, float],
+        z0a: float,
+        z0b: float,
+        label: int,
+    ) -> None:
         """Vertical face over the edge p0-p1 between heights (z0a -> p0.z, z0b -> p1.z)."""
         if abs(p0[2] - z0a) < 1e-6 and abs(p1[2] - z0b) < 1e-6:
             return
@@ -399,12 +508,30 @@ def _sidewalk_block(
     # Boundary faces: towards the road (u = 0) and the cross streets (y = ya, yb).
     for j in range(ny):
         y0, y1 = ys_l[j], ys_l[j + 1]
-        side(to_world(0.0, y0, zc(0, j, 0.0, y0)), to_world(0.0, y1, zc(0, j, 0.0, y1)), 0.0, 0.0, CURB)
-        side(to_world(W, y0, zc(nu - 1, j, W, y0)), to_world(W, y1, zc(nu - 1, j, W, y1)), 0.0, 0.0, BUILDING)
+        side(
+            to_world(0.0, y0, zc(0, j, 0.0, y0)),
+            to_world(0.0, y1, zc(0, j, 0.0, y1)),
+            0.0,
+            0.0,
+            CURB,
+        )
+        side(
+            to_world(W, y0, zc(nu - 1, j, W, y0)),
+            to_world(W, y1, zc(nu - 1, j, W, y1)),
+            0.0,
+            0.0,
+            BUILDING,
+        )
     for i in range(nu):
         u0, u1 = us_l[i], us_l[i + 1]
         side(to_world(u0, ya, zc(i, 0, u0, ya)), to_world(u1, ya, zc(i, 0, u1, ya)), 0.0, 0.0, CURB)
-        side(to_world(u0, yb, zc(i, ny - 1, u0, yb)), to_world(u1, yb, zc(i, ny - 1, u1, yb)), 0.0, 0.0, CURB)
+        side(
+            to_world(u0, yb, zc(i, ny - 1, u0, yb)),
+            to_world(u1, yb, zc(i, ny - 1, u1, yb)),
+            0.0,
+            0.0,
+            CURB,
+        )
 
 
 def _buildings(world: World, rng: np.random.Generator, s: int, ya: float, yb: float) -> None:
@@ -420,35 +547,74 @@ def _buildings(world: World, rng: np.random.Generator, s: int, ya: float, yb: fl
             xa, xb = sorted((s * x_in, s * (x_in + depth)))
             sunken = rng.random() < 0.35
             z = -float(rng.uniform(0.6, 1.2)) if sunken else h
-            world.add(quad((xa, y, z), (xb, y, z), (xb, y + w, z), (xa, y + w, z), TERRAIN, "grass"))
+            world.add(
+                quad((xa, y, z), (xb, y, z), (xb, y + w, z), (xa, y + w, z), TERRAIN, "grass")
+            )
             if sunken:  # retaining wall from the yard up to the sidewalk, and side walls
-                world.add(quad((s * x_in, y, z), (s * x_in, y + w, z), (s * x_in, y + w, h), (s * x_in, y, h), BUILDING, "concrete"))
+                world.add(
+                    quad(
+                        (s * x_in, y, z),
+                        (s * x_in, y + w, z),
+                        (s * x_in, y + w, h),
+                        (s * x_in, y, h),
+                        BUILDING,
+                        "concrete",
+                    )
+                )
                 for yy in (y, y + w):
-                    world.add(quad((xa, yy, z), (xb, yy, z), (xb, yy, h), (xa, yy, h), BUILDING, "concrete"))
+                    world.add(
+                        quad(
+                            (xa, yy, z), (xb, yy, z), (xb, yy, h), (xa, yy, h), BUILDING, "concrete"
+                        )
+                    )
             else:
                 for _ in range(int(rng.integers(0, 3))):
                     bx = s * (x_in + float(rng.uniform(0.8, depth - 1.0)))
                     by = y + float(rng.uniform(0.8, max(1.0, w - 0.8)))
                     r = float(rng.uniform(0.4, 0.9))
-                    prism(world, bx, by, r, h, h + float(rng.uniform(0.5, 1.3)), VEGETATION, "leaves", sides=7)
+                    prism(
+                        world,
+                        bx,
+                        by,
+                        r,
+                        h,
+                        h + float(rng.uniform(0.5, 1.3)),
+                        VEGETATION,
+                        "leaves",
+                        sides=7,
+                    )
             wx = s * (x_in + depth)
-            box(world, *sorted((wx, wx + s * 0.3)), y, y + w, z, h + 2.5, BUILDING, "concrete")
+            box(world, wx, wx + s * 0.3, y, y + w, z, h + 2.5, BUILDING, "concrete")
             y += w
             continue
         w = float(min(rng.uniform(8.0, 25.0), yb - y))
         height = float(rng.uniform(5.0, 22.0))
         depth = float(rng.uniform(8.0, 15.0))
         xa, xb = sorted((s * x_in, s * (x_in + depth)))
-        box(world, xa, xb, y, y + w, 0.0, height, BUILDING, "facade", _pick(rng, FACADE_TINTS), top_material="roof")
+        box(
+            world,
+            xa,
+            xb,
+            y,
+            y + w,
+            0.0,
+            height,
+            BUILDING,
+            "facade",
+            _pick(rng, FACADE_TINTS),
+            top_material="roof",
+        )
         y += w
 
 
-def _furniture(world: World, rng: np.random.Generator, s: int, ya: float, yb: float, cw: tuple[float, float]) -> None:
+def _furniture(
+    world: World, rng: np.random.Generator, s: int, ya: float, yb: float, cw: tuple[float, float]
+) -> None:
     """Poles, trees, bollards, bins, benches, barriers and pedestrians on one sidewalk block."""
     p = world.params
     half, W, h = p.road_w / 2.0, p.sidewalk_w, p.curb_h
 
-    def X(u: float) -> float:
+    def xw(u: float) -> float:
         return s * (half + u)
 
     def top(x: float, y: float) -> float:
@@ -458,65 +624,187 @@ def _furniture(world: World, rng: np.random.Generator, s: int, ya: float, yb: fl
     # Street lights with an arm over the road.
     y = ya + float(rng.uniform(3, 10))
     while y < yb - 3:
-        x = X(0.45)
+        x = xw(0.45)
         z0 = top(x, y)
         ph = float(rng.uniform(5.0, 7.0))
         prism(world, x, y, 0.08, z0, z0 + ph, POLE, "metal", sides=6)
-        box(world, *sorted((x, x - s * 1.6)), y - 0.05, y + 0.05, z0 + ph - 0.12, z0 + ph, POLE, "metal", bottom=True)
-        box(world, *sorted((x - s * 1.3, x - s * 1.7)), y - 0.15, y + 0.15, z0 + ph - 0.25, z0 + ph - 0.12, POLE, "metal", bottom=True)
+        box(
+            world,
+            x,
+            x - s * 1.6,
+            y - 0.05,
+            y + 0.05,
+            z0 + ph - 0.12,
+            z0 + ph,
+            POLE,
+            "metal",
+            bottom=True,
+        )
+        box(
+            world,
+            x - s * 1.3,
+            x - s * 1.7,
+            y - 0.15,
+            y + 0.15,
+            z0 + ph - 0.25,
+            z0 + ph - 0.12,
+            POLE,
+            "metal",
+            bottom=True,
+        )
         y += float(rng.uniform(18, 30))
     # Trees in the furniture zone.
     y = ya + float(rng.uniform(5, 12))
     while y < yb - 5:
         if rng.random() < 0.6 and abs(y - cw_c) > cw_w:
-            x = X(float(rng.uniform(0.8, 1.0)))
+            x = xw(float(rng.uniform(0.8, 1.0)))
             z0 = top(x, y)
             prism(world, x, y, 0.14, z0, z0 + 2.6, VEGETATION, "bark", sides=6)
-            prism(world, x, y, float(rng.uniform(1.3, 2.0)), z0 + 2.3, z0 + float(rng.uniform(4.5, 6.5)), VEGETATION, "leaves", sides=8)
+            prism(
+                world,
+                x,
+                y,
+                float(rng.uniform(1.3, 2.0)),
+                z0 + 2.3,
+                z0 + float(rng.uniform(4.5, 6.5)),
+                VEGETATION,
+                "leaves",
+                sides=8,
+            )
         y += float(rng.uniform(8, 14))
     # Sign poles with plates.
     for _ in range(int(rng.integers(1, 4))):
         y = float(rng.uniform(ya + 3, yb - 3))
-        x = X(0.35)
+        x = xw(0.35)
         z0 = top(x, y)
         prism(world, x, y, 0.035, z0, z0 + 2.7, POLE, "metal", sides=5)
-        box(world, *sorted((x - 0.04 * s, x - 0.08 * s)), y - 0.3, y + 0.3, z0 + 2.0, z0 + 2.6, POLE, "sign", _pick(rng, [(0.9, 0.9, 0.95), (0.2, 0.3, 0.8), (0.85, 0.15, 0.1)]), bottom=True)
+        box(
+            world,
+            x - 0.04 * s,
+            x - 0.08 * s,
+            y - 0.3,
+            y + 0.3,
+            z0 + 2.0,
+            z0 + 2.6,
+            POLE,
+            "sign",
+            _pick(rng, [(0.9, 0.9, 0.95), (0.2, 0.3, 0.8), (0.85, 0.15, 0.1)]),
+            bottom=True,
+        )
     # Bollards at the crosswalk ramps.
     for yy in (cw_c - cw_w / 2 - 0.4, cw_c + cw_w / 2 + 0.4):
-        x = X(0.35)
+        x = xw(0.35)
         prism(world, x, yy, 0.1, top(x, yy), top(x, yy) + 0.9, OBSTACLE, "metal_dark", sides=8)
     # Bins and benches near the building line.
     for _ in range(int(rng.integers(1, 4))):
         y = float(rng.uniform(ya + 4, yb - 4))
-        x = X(W - float(rng.uniform(0.3, 0.6)))
+        x = xw(W - float(rng.uniform(0.3, 0.6)))
         z0 = top(x, y)
         if rng.random() < 0.5:
-            box(world, *sorted((x - 0.25, x + 0.25)), y - 0.25, y + 0.25, z0, z0 + 1.0, OBSTACLE, "plastic", _pick(rng, [(0.2, 0.4, 0.2), (0.3, 0.3, 0.3), (0.6, 0.5, 0.1)]))
+            box(
+                world,
+                x - 0.25,
+                x + 0.25,
+                y - 0.25,
+                y + 0.25,
+                z0,
+                z0 + 1.0,
+                OBSTACLE,
+                "plastic",
+                _pick(rng, [(0.2, 0.4, 0.2), (0.3, 0.3, 0.3), (0.6, 0.5, 0.1)]),
+            )
         else:
-            box(world, *sorted((x - 0.25, x + 0.25)), y - 0.8, y + 0.8, z0 + 0.4, z0 + 0.48, OBSTACLE, "wood", bottom=True)
-            box(world, *sorted((x + 0.2 * s, x + 0.26 * s)), y - 0.8, y + 0.8, z0 + 0.48, z0 + 0.9, OBSTACLE, "wood")
+            box(
+                world,
+                x - 0.25,
+                x + 0.25,
+                y - 0.8,
+                y + 0.8,
+                z0 + 0.4,
+                z0 + 0.48,
+                OBSTACLE,
+                "wood",
+                bottom=True,
+            )
+            box(
+                world,
+                x + 0.2 * s,
+                x + 0.26 * s,
+                y - 0.8,
+                y + 0.8,
+                z0 + 0.48,
+                z0 + 0.9,
+                OBSTACLE,
+                "wood",
+            )
             for yy in (y - 0.7, y + 0.7):
-                box(world, *sorted((x - 0.2, x + 0.2)), yy - 0.04, yy + 0.04, z0, z0 + 0.4, OBSTACLE, "metal_dark")
+                box(
+                    world,
+                    x - 0.2,
+                    x + 0.2,
+                    yy - 0.04,
+                    yy + 0.04,
+                    z0,
+                    z0 + 0.4,
+                    OBSTACLE,
+                    "metal_dark",
+                )
     # An obstacle standing in the walking line on some blocks (the route steps around it).
-    if rng.random() < 0.5:
-        y = float(rng.uniform(ya + 15, yb - 15)) if yb - ya > 35 else None
-        if y is not None:
-            u = p.route_u + float(rng.uniform(-0.3, 0.3))
-            x = X(u)
-            z0 = top(x, y)
-            if rng.random() < 0.5:  # construction barrier across the walking line
-                box(world, *sorted((X(u - 0.7), X(u + 0.7))), y - 0.1, y + 0.1, z0 + 0.05, z0 + 1.0, OBSTACLE, "barrier")
-                for uu in (u - 0.65, u + 0.65):
-                    box(world, *sorted((X(uu - 0.04), X(uu + 0.04))), y - 0.25, y + 0.25, z0, z0 + 0.05, OBSTACLE, "metal_dark")
-            else:  # a planter
-                box(world, *sorted((X(u - 0.5), X(u + 0.5))), y - 0.5, y + 0.5, z0, z0 + 0.6, OBSTACLE, "concrete")
-                prism(world, x, y, 0.45, z0 + 0.6, z0 + 1.2, VEGETATION, "leaves", sides=7)
-            world.in_path.append((s, y, u))
+    if rng.random() < 0.5 and yb - ya > 35:
+        y = float(rng.uniform(ya + 15, yb - 15))
+        u = p.route_u + float(rng.uniform(-0.3, 0.3))
+        x = xw(u)
+        z0 = top(x, y)
+        if rng.random() < 0.5:  # construction barrier across the walking line
+            box(
+                world,
+                xw(u - 0.7),
+                xw(u + 0.7),
+                y - 0.1,
+                y + 0.1,
+                z0 + 0.05,
+                z0 + 1.0,
+                OBSTACLE,
+                "barrier",
+            )
+            for uu in (u - 0.65, u + 0.65):
+                box(
+                    world,
+                    xw(uu - 0.04),
+                    xw(uu + 0.04),
+                    y - 0.25,
+                    y + 0.25,
+                    z0,
+                    z0 + 0.05,
+                    OBSTACLE,
+                    "metal_dark",
+                )
+        else:  # a planter
+            box(
+                world,
+                xw(u - 0.5),
+                xw(u + 0.5),
+                y - 0.5,
+                y + 0.5,
+                z0,
+                z0 + 0.6,
+                OBSTACLE,
+                "concrete",
+            )
+            prism(world, x, y, 0.45, z0 + 0.6, z0 + 1.2, VEGETATION, "leaves", sides=7)
+        world.in_path.append((s, y, u))
     # Pedestrians, away from the walking line.
     for _ in range(int(rng.integers(0, 4))):
         y = float(rng.uniform(ya + 3, yb - 3))
-        u = float(rng.choice([rng.uniform(0.4, max(0.5, p.route_u - 0.9)), rng.uniform(min(W - 0.4, p.route_u + 0.9), W - 0.3)]))
-        _person(world, rng, X(u), y, top(X(u), y))
+        u = float(
+            rng.choice(
+                [
+                    rng.uniform(0.4, max(0.5, p.route_u - 0.9)),
+                    rng.uniform(min(W - 0.4, p.route_u + 0.9), W - 0.3),
+                ]
+            )
+        )
+        _person(world, rng, xw(u), y, top(xw(u), y))
     del h
 
 
@@ -529,7 +817,9 @@ def _person(world: World, rng: np.random.Generator, x: float, y: float, z0: floa
     prism(world, x, y, 0.1, z0 + 0.85 * tall, z0 + tall, PERSON, "skin", skin, sides=7)
 
 
-def _parked_cars(world: World, rng: np.random.Generator, s: int, ya: float, yb: float, y_stop: float) -> None:
+def _parked_cars(
+    world: World, rng: np.random.Generator, s: int, ya: float, yb: float, y_stop: float
+) -> None:
     p = world.params
     half = p.road_w / 2.0
     y = ya + float(rng.uniform(2, 8))
@@ -540,6 +830,17 @@ def _parked_cars(world: World, rng: np.random.Generator, s: int, ya: float, yb: 
             xa, xb = xc - width / 2, xc + width / 2
             tint = _pick(rng, CAR_TINTS)
             box(world, xa, xb, y, y + length, 0.3, 0.95, VEHICLE, "carpaint", tint, bottom=True)
-            box(world, xa + 0.1, xb - 0.1, y + 0.9, y + length - 1.1, 0.95, 1.45, VEHICLE, "glass", top_material="carpaint")
+            box(
+                world,
+                xa + 0.1,
+                xb - 0.1,
+                y + 0.9,
+                y + length - 1.1,
+                0.95,
+                1.45,
+                VEHICLE,
+                "glass",
+                top_material="carpaint",
+            )
             box(world, xa + 0.05, xb - 0.05, y + 0.5, y + length - 0.5, 0.0, 0.3, VEHICLE, "tyre")
         y += float(rng.uniform(5.2, 7.0))
