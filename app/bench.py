@@ -1,5 +1,6 @@
 """`assist bench`: measured numbers, never timed unit tests.
 
+Suite `models` (default): every segmentation model x resolution x backend; see assist/bench.py.
 Suite `synth`: frames/s of the synthetic camera (world render + camera and depth models, i.e.
 what `assist synth` does per frame, without disk writes) at 320x240 and 640x480, pinned to
 one CPU core so the figure is per core.
@@ -61,6 +62,8 @@ def bench_synth(frames: int) -> list[dict[str, Any]]:
 
 
 def run_bench(args: argparse.Namespace) -> int:
+    if args.suite == "models":
+        return run_models_suite(args)
     where = _pin_one_core()
     print(f"assist bench --suite {args.suite}: {where}, {args.frames} frames per case")
     results = bench_synth(args.frames)
@@ -71,5 +74,26 @@ def run_bench(args: argparse.Namespace) -> int:
         )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def run_models_suite(args: argparse.Namespace) -> int:
+    from assist.bench import BACKENDS, SIZES, entries_json, format_table, run_models
+
+    threads = args.threads or os.cpu_count() or 1
+    print(f"assist bench --suite models: {threads} threads, models randomly initialised")
+    t0 = time.perf_counter()
+    peak, entries = run_models(
+        args.models, tuple(args.sizes or SIZES), tuple(args.backends or BACKENDS), threads
+    )
+    print(format_table(peak, entries))
+    print(f"(benchmark took {time.perf_counter() - t0:.0f} s)")
+    if args.json:
+        Path(args.json).write_text(
+            json.dumps(
+                {"peak": peak, "threads": threads, "entries": entries_json(entries)}, indent=1
+            )
+        )
         print(f"wrote {args.json}")
     return 0

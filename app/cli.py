@@ -14,7 +14,13 @@ from devices.schema import ConfigError
 from devices.walk import WalkError
 
 #: Errors that are the user's to fix: printed as one line, exit code 2, no traceback.
-USER_ERRORS = (CameraError, ConfigError, WalkError, FileNotFoundError, FileExistsError)
+USER_ERRORS: tuple[type[Exception], ...] = (
+    CameraError,
+    ConfigError,
+    WalkError,
+    FileNotFoundError,
+    FileExistsError,
+)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -173,6 +179,63 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return run_bench(args)
 
 
+def cmd_models(args: argparse.Namespace) -> int:
+    from assist.models import REGISTRY, create_model
+    from assist.models.stats import count_macs, count_params
+
+    w, h = args.size
+    print(
+        f"{'model':<15} {'params (M)':>10} {'GMACs @ ' + f'{w}x{h}':>15}  ({args.classes} classes)"
+    )
+    for name, spec in REGISTRY.items():
+        model = create_model(name, args.classes)
+        print(
+            f"{name:<15} {count_params(model) / 1e6:>10.3f} {count_macs(model, w, h) / 1e9:>15.2f}  {spec.summary}"
+        )
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    import numpy as np
+    import torch
+
+    from assist.export import export_onnx, load_checkpoint
+    from assist.runtime import Segmenter
+
+    ckpt = load_checkpoint(args.checkpoint)
+    meta = ckpt.meta
+    if args.size:
+        meta.width, meta.height = args.size
+    out = export_onnx(ckpt.model, meta, args.out)
+    x = np.random.default_rng(0).standard_normal((1, 3, meta.height, meta.width)).astype(np.float32)
+    with torch.inference_mode():
+        ref = ckpt.model(torch.from_numpy(x)).numpy()
+    got = Segmenter(out).logits(x)
+    err = float(np.abs(got - ref).max())
+    ok = bool(np.all(np.abs(got - ref) <= 1e-5 + 1e-3 * np.abs(ref)))
+    print(
+        f"wrote {out}: {meta.model}, {meta.width}x{meta.height}, {len(meta.label_set.classes)} classes "
+        f"({meta.label_set.name}); onnxruntime vs torch max |diff| {err:.2e} ({'ok' if ok else 'OUT OF TOLERANCE'})"
+    )
+    return 0 if ok else 1
+
+
+def cmd_segment(args: argparse.Namespace) -> int:
+    from app.segment import default_model, find_images, segment_images
+    from assist.runtime import Segmenter
+
+    images = find_images(args.inputs)
+    segmenter = Segmenter(args.model or default_model(), threads=args.threads)
+    problems = segment_images(images, Path(args.out), segmenter, progress=not args.quiet)
+    for p in problems:
+        print(f"skipped: {p}", file=sys.stderr)
+    print(
+        f"wrote {len(images) - len(problems)} class maps and overlays to {args.out} "
+        f"(model {segmenter.meta.model}, {segmenter.meta.width}x{segmenter.meta.height})"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="assist",
@@ -233,9 +296,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_walk_import)
 
+    p = sub.add_parser("models", help="the segmentation models with parameters and GMACs")
+    p.add_argument(
+        "--classes", type=int, default=28, help="output classes [28, the paper's Vistas set]"
+    )
+    p.add_argument("--size", type=_size, default=(320, 240), help="input size for GMACs [320x240]")
+    p.set_defaults(fn=cmd_models)
+
+    p = sub.add_parser(
+        "export", help="export a checkpoint to ONNX with the assist metadata, checked against torch"
+    )
+    p.add_argument("checkpoint", help="checkpoint written by assist train (.pt)")
+    p.add_argument("--out", required=True, help="ONNX file to write")
+    p.add_argument("--size", type=_size, help="input size WIDTHxHEIGHT [the checkpoint's]")
+    p.set_defaults(fn=cmd_export)
+
+    p = sub.add_parser(
+        "segment", help="segment image files or folders: class maps, overlays, classes.json"
+    )
+    p.add_argument("inputs", nargs="+", help="image files or folders of images")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--model", help="ONNX model [config/models/default.onnx]")
+    p.add_argument("--threads", type=int, help="onnxruntime threads [all cores]")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_segment)
+
     p = sub.add_parser("bench", help="benchmarks, reported as numbers")
-    p.add_argument("--suite", choices=("synth",), default="synth", help="what to measure [synth]")
-    p.add_argument("--frames", type=int, default=40, help="frames timed per case [40]")
+    p.add_argument(
+        "--suite", choices=("models", "synth"), default="models", help="what to measure [models]"
+    )
+    p.add_argument("--models", nargs="+", help="models suite: which models [all]")
+    p.add_argument(
+        "--sizes", nargs="+", type=_size, help="models suite: sizes [320x240 448x256 640x480]"
+    )
+    p.add_argument(
+        "--backends",
+        nargs="+",
+        choices=("torch", "ort-fp32", "ort-int8"),
+        help="models suite: backends [all]",
+    )
+    p.add_argument(
+        "--threads", type=int, help="models suite: threads for torch and onnxruntime [all cores]"
+    )
+    p.add_argument("--frames", type=int, default=40, help="synth suite: frames timed per case [40]")
     p.add_argument("--json", help="also write the results as JSON to this file")
     p.set_defaults(fn=cmd_bench)
     return parser
@@ -248,9 +351,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     fn: Callable[[argparse.Namespace], int] = args.fn
+    errors = USER_ERRORS
+    if args.command in ("export", "segment", "bench"):
+        from assist.runtime import ModelError
+
+        errors = (*USER_ERRORS, ModelError)
     try:
         return fn(args)
-    except USER_ERRORS as exc:
+    except errors as exc:
         print(f"assist: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,0 +1,149 @@
+"""Checkpoints, ONNX export (with the assist metadata) and int8 static quantisation."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from assist.models import create_model
+from assist.runtime import ModelError, ModelMeta
+from devices.labels import load_label_set
+
+OPSET = 17
+CHECKPOINT_FORMAT = "assist-checkpoint/1"
+
+
+@dataclass
+class Checkpoint:
+    model: nn.Module
+    meta: ModelMeta
+    state: dict[str, Any]  # training state (epoch, optimiser, ...) when present
+
+
+def save_checkpoint(path: Path | str, model: nn.Module, meta: ModelMeta, **state: Any) -> None:
+    """A torch checkpoint that `load_checkpoint` can read with weights_only=True."""
+    torch.save(
+        {
+            "format": CHECKPOINT_FORMAT,
+            "model": meta.model,
+            "label_set": meta.label_set.name,
+            "num_classes": len(meta.label_set.classes),
+            "input": [meta.width, meta.height],
+            "mean": list(meta.mean),
+            "std": list(meta.std),
+            "state_dict": model.state_dict(),
+            "state": state,
+        },
+        str(path),
+    )
+
+
+def load_checkpoint(path: Path | str) -> Checkpoint:
+    """Load safely (weights_only): tensors and plain values only, never pickled code."""
+    path = Path(path)
+    if not path.exists():
+        raise ModelError(f"{path}: checkpoint not found")
+    try:
+        raw = torch.load(str(path), map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for bad files
+        raise ModelError(
+            f"{path}: not a readable torch checkpoint ({type(exc).__name__})"
+        ) from None
+    if not isinstance(raw, dict) or raw.get("format") != CHECKPOINT_FORMAT:
+        raise ModelError(f"{path}: not an assist checkpoint (expected format {CHECKPOINT_FORMAT})")
+    labels = load_label_set(raw["label_set"])
+    model = create_model(raw["model"], raw["num_classes"])
+    try:
+        model.load_state_dict(raw["state_dict"])
+    except RuntimeError as exc:
+        raise ModelError(
+            f"{path}: weights do not fit model '{raw['model']}': {str(exc)[:300]}"
+        ) from None
+    w, h = raw["input"]
+    meta = ModelMeta(
+        model=raw["model"],
+        label_set=labels,
+        width=int(w),
+        height=int(h),
+        mean=tuple(raw["mean"]),
+        std=tuple(raw["std"]),
+    )
+    return Checkpoint(model=model.eval(), meta=meta, state=raw.get("state", {}))
+
+
+def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int = OPSET) -> Path:
+    """Export at the metadata's input size (NCHW float32 `image` -> `logits`), metadata inside."""
+    import onnx
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    model = model.eval()
+    dummy = torch.zeros(1, 3, meta.height, meta.width)
+    with torch.inference_mode(), warnings.catch_warnings():
+        # sizes are fixed at export by design (the runtime resizes to the model's input)
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)
+        warnings.filterwarnings("ignore", message="Constant folding")
+        torch.onnx.export(
+            model,
+            (dummy,),
+            str(out),
+            input_names=["image"],
+            output_names=["logits"],
+            opset_version=opset,
+            dynamo=False,
+            do_constant_folding=True,
+        )
+    proto = onnx.load(str(out))
+    for key, value in meta.to_props().items():
+        entry = proto.metadata_props.add()
+        entry.key, entry.value = key, value
+    onnx.checker.check_model(proto)
+    onnx.save(proto, str(out))
+    return out
+
+
+class _Calibration:
+    """onnxruntime CalibrationDataReader over preprocessed images."""
+
+    def __init__(self, name: str, batches: Iterable[np.ndarray]) -> None:
+        self.name = name
+        self.it = iter(batches)
+
+    def get_next(self) -> dict[str, np.ndarray] | None:
+        x = next(self.it, None)
+        return None if x is None else {self.name: x}
+
+
+def quantize_int8(
+    onnx_in: Path | str, onnx_out: Path | str, calibration: Iterable[np.ndarray]
+) -> Path:
+    """Static int8 quantisation (QDQ, per-channel weights) calibrated on preprocessed images."""
+    import onnx
+    from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
+
+    onnx_out = Path(onnx_out)
+    quantize_static(
+        str(onnx_in),
+        str(onnx_out),
+        _Calibration("image", calibration),
+        quant_format=QuantFormat.QDQ,
+        per_channel=True,
+        activation_type=QuantType.QUInt8,
+        weight_type=QuantType.QInt8,
+        calibrate_method=CalibrationMethod.MinMax,
+    )
+    # keep the assist metadata on the quantised model
+    src, dst = onnx.load(str(onnx_in)), onnx.load(str(onnx_out))
+    del dst.metadata_props[:]
+    for p in src.metadata_props:
+        e = dst.metadata_props.add()
+        e.key, e.value = p.key, p.value
+    onnx.save(dst, str(onnx_out))
+    return onnx_out

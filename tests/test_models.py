@@ -1,0 +1,115 @@
+import numpy as np
+import pytest
+import torch
+
+from assist.export import export_onnx, load_checkpoint, quantize_int8, save_checkpoint
+from assist.models import create_model, model_names
+from assist.models.stats import count_macs, count_params
+from assist.runtime import ModelError, ModelMeta, Segmenter
+from devices.labels import load_label_set
+
+LABELS = load_label_set("assist")
+
+
+def realistic_bn(model: torch.nn.Module, seed: int = 0) -> torch.nn.Module:
+    """Non-trivial BatchNorm statistics, so export must fold them correctly."""
+    g = torch.Generator().manual_seed(seed)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.uniform_(-0.3, 0.3, generator=g)
+            m.running_var.uniform_(0.5, 2.0, generator=g)
+            m.weight.data.uniform_(0.5, 1.5, generator=g)
+    return model.eval()
+
+
+@pytest.mark.parametrize("name", model_names())
+def test_output_matches_odd_input_sizes(name: str) -> None:
+    model = create_model(name, 12).eval()
+    with torch.inference_mode():
+        assert model(torch.randn(1, 3, 190, 250)).shape == (1, 12, 190, 250)
+        assert model(torch.randn(2, 3, 97, 131)).shape == (2, 12, 97, 131)
+
+
+@pytest.mark.parametrize("name", model_names())
+def test_onnxruntime_matches_torch(name: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = realistic_bn(create_model(name, 12))
+    meta = ModelMeta(model=name, label_set=LABELS, width=125, height=95)
+    seg = Segmenter(export_onnx(model, meta, tmp_path / "m.onnx"))
+    x = np.random.default_rng(1).standard_normal((1, 3, 95, 125)).astype(np.float32)
+    with torch.inference_mode():
+        ref = model(torch.from_numpy(x)).numpy()
+    np.testing.assert_allclose(seg.logits(x), ref, rtol=1e-3, atol=1e-5)
+
+
+def test_registry_and_sizes_match_the_paper() -> None:
+    with pytest.raises(ValueError, match="unknown model 'erfnet'; valid names: erfpsp-seq"):
+        create_model("erfnet", 12)
+    seq = create_model("erfpsp-seq", 28)
+    assert count_params(seq) == pytest.approx(2.49e6, rel=0.01)
+    assert count_macs(seq, 320, 240) == pytest.approx(3.9e9, rel=0.02)
+    assert count_params(create_model("erfpsp-hier3x3", 28)) == pytest.approx(2.10e6, rel=0.01)
+    assert count_params(create_model("erfpsp-hier4x2", 28)) == pytest.approx(1.90e6, rel=0.01)
+
+
+def test_roles_come_from_the_onnx_metadata(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = create_model("enet", 12).eval()
+    path = export_onnx(model, ModelMeta(model="enet", label_set=LABELS, width=64, height=48), tmp_path / "m.onnx")
+    seg = Segmenter(path)
+    assert seg.meta.model == "enet" and (seg.meta.width, seg.meta.height) == (64, 48)
+    assert [(c.name, c.role, c.color) for c in seg.labels.classes] == [(c.name, c.role, c.color) for c in LABELS.classes]
+    rgb = np.random.default_rng(0).integers(0, 255, (75, 101, 3), dtype=np.uint8)
+    out = seg.segment_image(rgb)
+    assert out.classes.shape == (75, 101) and out.classes.dtype == np.uint8
+    trav = np.isin(out.classes, LABELS.role_ids("traversable"))
+    assert np.array_equal(out.traversable, trav)
+    assert np.array_equal(out.obstacle, np.isin(out.classes, LABELS.role_ids("obstacle")))
+    conf = Segmenter(path, confidence=True).segment_image(rgb).confidence
+    assert conf is not None and conf.shape == (75, 101) and 0.0 < conf.min() and conf.max() <= 1.0
+
+
+def test_bad_model_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ModelError, match="model file not found"):
+        Segmenter(tmp_path / "none.onnx")
+    junk = tmp_path / "junk.onnx"
+    junk.write_bytes(b"\x08\x01garbage" * 50)
+    with pytest.raises(ModelError, match=r"junk.onnx: not a loadable ONNX model"):
+        Segmenter(junk)
+    import onnx
+    from onnx import TensorProto, helper
+
+    graph = helper.make_graph([helper.make_node("Relu", ["image"], ["logits"])], "g",
+                              [helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, 4, 4])],
+                              [helper.make_tensor_value_info("logits", TensorProto.FLOAT, [1, 3, 4, 4])])
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(tmp_path / "plain.onnx"))
+    with pytest.raises(ModelError, match="no assist metadata"):
+        Segmenter(tmp_path / "plain.onnx")
+
+
+def test_checkpoint_round_trip_is_weights_only(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = realistic_bn(create_model("erfpsp-hier3x3", 12))
+    meta = ModelMeta(model="erfpsp-hier3x3", label_set=LABELS, width=160, height=120)
+    save_checkpoint(tmp_path / "c.pt", model, meta, epoch=3)
+    ck = load_checkpoint(tmp_path / "c.pt")
+    assert ck.state["epoch"] == 3 and ck.meta.width == 160
+    x = torch.randn(1, 3, 64, 80)
+    with torch.inference_mode():
+        assert torch.equal(ck.model(x), model(x))
+    torch.save({"format": "other"}, tmp_path / "x.pt")
+    with pytest.raises(ModelError, match="not an assist checkpoint"):
+        load_checkpoint(tmp_path / "x.pt")
+    (tmp_path / "y.pt").write_bytes(b"nope")
+    with pytest.raises(ModelError, match="not a readable torch checkpoint"):
+        load_checkpoint(tmp_path / "y.pt")
+
+
+def test_int8_keeps_metadata_and_tracks_fp32(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = realistic_bn(create_model("erfpsp-seq", 12))
+    meta = ModelMeta(model="erfpsp-seq", label_set=LABELS, width=96, height=72)
+    fp32 = Segmenter(export_onnx(model, meta, tmp_path / "m.onnx"))
+    rng = np.random.default_rng(0)
+    calib = [rng.standard_normal((1, 3, 72, 96)).astype(np.float32) for _ in range(4)]
+    int8 = Segmenter(quantize_int8(tmp_path / "m.onnx", tmp_path / "q.onnx", calib))
+    assert int8.meta.model == "erfpsp-seq" and int8.labels.names == LABELS.names
+    x = calib[0]
+    a, b = fp32.logits(x), int8.logits(x)
+    assert np.corrcoef(a.ravel(), b.ravel())[0, 1] > 0.9
