@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -58,56 +59,22 @@ def cmd_cameras(args: argparse.Namespace) -> int:
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
-    import datetime
+    from devices.synthetic.record import render_walk
+    from devices.walk import Walk, format_summary
 
-    from tqdm import tqdm
-
-    from devices.synthetic.camera import SyntheticCamera
-    from devices.walk import CameraInfo, Walk, WalkWriter, format_summary
-
-    width, height = args.size if args.size else (None, None)
-    cam = SyntheticCamera(
+    out = render_walk(
+        Path(args.out),
         args.camera,
-        seed=args.seed,
-        frames=args.frames,
-        width=width,
-        height=height,
+        args.seed,
+        args.frames,
+        size=args.size,
         fps=args.fps,
         ideal=args.ideal,
         steady=args.steady,
+        png=args.png,
+        overwrite=args.overwrite,
+        progress=not args.quiet,
     )
-    out = Path(args.out)
-    with cam:
-        truth = cam.ground_truth()
-        provenance = {
-            "tool": "assist synth",
-            "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(
-                timespec="seconds"
-            ),
-            "source": "synthetic",
-            "seed": args.seed,
-            "ideal_depth": args.ideal,
-            "steady": args.steady,
-        }
-        with WalkWriter(
-            out,
-            intrinsics=cam.intrinsics,
-            fps=cam.fps,
-            camera=CameraInfo(profile=cam.profile.name, model=cam.profile.model),
-            labels="assist",
-            color_format="png" if args.png else "jpg",
-            provenance=provenance,
-            overwrite=args.overwrite,
-        ) as writer:
-            (out / "synthetic.json").write_text(json.dumps(truth, indent=1))
-            for frame in tqdm(
-                cam,
-                total=args.frames,
-                desc=f"synth {cam.profile.name}",
-                unit="frame",
-                disable=args.quiet,
-            ):
-                writer.write(frame)
     print(format_summary(Walk.open(out).summary()), end="")
     return 0
 
@@ -177,6 +144,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from app.bench import run_bench
 
     return run_bench(args)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from assist.train import load_config, train
+
+    cfg = load_config(args.config)
+    last = train(cfg, Path(args.out), resume=args.resume, progress=not args.quiet)
+    if last and int(os.environ.get("RANK", "0")) == 0:
+        print(
+            f"done: {last.get('global_epoch')} epochs, last loss {last.get('loss', float('nan')):.4f}; "
+            f"checkpoints, log.jsonl and curves.png in {args.out}"
+        )
+    return 0
 
 
 def cmd_models(args: argparse.Namespace) -> int:
@@ -296,6 +276,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_walk_import)
 
+    p = sub.add_parser(
+        "train", help="train a model with a recipe (config/train/*.yaml); torchrun-ready"
+    )
+    p.add_argument(
+        "--config", required=True, help="training recipe YAML, e.g. config/train/default.yaml"
+    )
+    p.add_argument(
+        "--out", required=True, help="run folder: last.pt, best.pt, log.jsonl, curves.png"
+    )
+    p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(fn=cmd_train)
+
     p = sub.add_parser("models", help="the segmentation models with parameters and GMACs")
     p.add_argument(
         "--classes", type=int, default=28, help="output classes [28, the paper's Vistas set]"
@@ -352,10 +345,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     fn: Callable[[argparse.Namespace], int] = args.fn
     errors = USER_ERRORS
-    if args.command in ("export", "segment", "bench"):
+    if args.command in ("export", "segment", "bench", "train"):
+        from assist.data.datasets import DatasetError
         from assist.runtime import ModelError
 
-        errors = (*USER_ERRORS, ModelError)
+        errors = (*USER_ERRORS, ModelError, DatasetError)
     try:
         return fn(args)
     except errors as exc:

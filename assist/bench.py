@@ -15,6 +15,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -113,7 +114,11 @@ def run_models(
     backends: tuple[str, ...] = BACKENDS,
     threads: int = 2,
     progress: bool = True,
+    rounds: int = 3,
 ) -> tuple[dict[str, float], list[Entry]]:
+    """Per model: prepare every size x backend, then time them interleaved over `rounds` rounds
+    (medians over all rounds), so ratios between backends and sizes share the same moments of a
+    shared machine's varying speed. The peak is measured before and after; the best is used."""
     names = models or model_names()
     for n in names:
         if n not in model_names():
@@ -121,76 +126,88 @@ def run_models(
     torch.set_num_threads(threads)
     peak = gemm_peak(threads)
     entries: list[Entry] = []
-    cases = [(n, s) for s in sizes for n in names]
-    bar = tqdm(cases, desc="bench", unit="case", disable=not progress)
     data: dict[tuple[int, int], list[np.ndarray]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, (w, h) in bar:
-            bar.set_postfix_str(f"{name} {w}x{h}")
-            entries += bench_case(
-                name, w, h, backends, threads, peak["peak_gflop_s"], Path(tmp), data
-            )
+        for name in tqdm(names, desc="bench", unit="model", disable=not progress):
+            entries += bench_model(name, sizes, backends, threads, Path(tmp), data, rounds)
+    after = gemm_peak(threads)
+    for key in ("torch_gflop_s", "ort_gflop_s", "peak_gflop_s"):
+        peak[key] = max(peak[key], after[key])
+    for e in entries:
+        e.peak_fraction = round(e.gflop_s / peak["peak_gflop_s"], 3)
     return peak, entries
 
 
-def bench_case(
+def bench_model(
     name: str,
-    w: int,
-    h: int,
+    sizes: tuple[tuple[int, int], ...],
     backends: tuple[str, ...],
     threads: int,
-    peak_gflop_s: float,
     tmp: Path,
     data: dict[tuple[int, int], list[np.ndarray]],
+    rounds: int,
 ) -> list[Entry]:
-    """One model at one size on each requested backend."""
+    """One model at every size on each requested backend, timed in interleaved rounds."""
     labels = load_label_set("assist")
     model = create_model(name, len(labels.classes)).eval()
-    gflops = 2.0 * count_macs(model, w, h) / 1e9
-    meta = ModelMeta(model=name, label_set=labels, width=w, height=h)
-    out: list[Entry] = []
-
-    def entry(backend: str, times: list[float], agreement: float | None = None) -> Entry:
+    runners: dict[tuple[str, int, int], Callable[[], object]] = {}
+    agreement: dict[tuple[int, int], float] = {}
+    gflops: dict[tuple[int, int], float] = {}
+    for w, h in sizes:
+        gflops[(w, h)] = 2.0 * count_macs(model, w, h) / 1e9
+        x = torch.randn(1, 3, h, w)
+        xn = x.numpy()
+        if "torch" in backends:
+            runners[("torch", w, h)] = partial(model, x)
+        if "ort-fp32" not in backends and "ort-int8" not in backends:
+            continue
+        meta = ModelMeta(model=name, label_set=labels, width=w, height=h)
+        fp32 = export_onnx(model, meta, tmp / f"{name}-{w}x{h}.onnx")
+        seg32 = Segmenter(fp32, threads=threads)
+        if "ort-fp32" in backends:
+            runners[("ort-fp32", w, h)] = partial(seg32.logits, xn)
+        if "ort-int8" in backends:
+            if (w, h) not in data:
+                data[(w, h)] = street_frames(w, h, 10)
+            calib = [seg32.preprocess(f) for f in data[(w, h)][:6]]
+            held_out = [seg32.preprocess(f) for f in data[(w, h)][6:]]
+            seg8 = Segmenter(
+                quantize_int8(fp32, tmp / f"{name}-{w}x{h}-int8.onnx", calib), threads=threads
+            )
+            agreement[(w, h)] = float(
+                np.mean(
+                    [
+                        np.mean(seg8.logits(v).argmax(1) == seg32.logits(v).argmax(1))
+                        for v in held_out
+                    ]
+                )
+            )
+            runners[("ort-int8", w, h)] = partial(seg8.logits, xn)
+    samples: dict[tuple[str, int, int], list[float]] = {k: [] for k in runners}
+    with torch.inference_mode():
+        for _ in range(rounds):
+            for key, fn in runners.items():
+                samples[key] += timed(fn, budget_s=1.0, min_runs=3, max_runs=12)
+    out = []
+    for (backend, w, h), times in samples.items():
         med = statistics.median(times)
-        return Entry(
-            name,
-            backend,
-            w,
-            h,
-            round(1000 * med, 2),
-            round(1 / med, 2),
-            round(gflops, 3),
-            round(gflops / med, 1),
-            round(gflops / med / peak_gflop_s, 3),
-            len(times),
-            None if agreement is None else round(agreement, 4),
-        )
-
-    x = torch.randn(1, 3, h, w)
-    if "torch" in backends:
-        with torch.inference_mode():
-            out.append(entry("torch", timed(lambda: model(x))))
-    if "ort-fp32" not in backends and "ort-int8" not in backends:
-        return out
-    fp32 = export_onnx(model, meta, tmp / f"{name}-{w}x{h}.onnx")
-    seg32 = Segmenter(fp32, threads=threads)
-    xn = x.numpy()
-    if "ort-fp32" in backends:
-        out.append(entry("ort-fp32", timed(lambda: seg32.logits(xn))))
-    if "ort-int8" in backends:
-        if (w, h) not in data:
-            data[(w, h)] = street_frames(w, h, 10)
-        calib = [seg32.preprocess(f) for f in data[(w, h)][:6]]
-        held_out = [seg32.preprocess(f) for f in data[(w, h)][6:]]
-        seg8 = Segmenter(
-            quantize_int8(fp32, tmp / f"{name}-{w}x{h}-int8.onnx", calib), threads=threads
-        )
-        agree = float(
-            np.mean(
-                [np.mean(seg8.logits(v).argmax(1) == seg32.logits(v).argmax(1)) for v in held_out]
+        g = gflops[(w, h)]
+        agree = agreement.get((w, h)) if backend == "ort-int8" else None
+        out.append(
+            Entry(
+                name,
+                backend,
+                w,
+                h,
+                round(1000 * med, 2),
+                round(1 / med, 2),
+                round(g, 3),
+                round(g / med, 1),
+                0.0,
+                len(times),
+                None if agree is None else round(agree, 4),
             )
         )
-        out.append(entry("ort-int8", timed(lambda: seg8.logits(xn)), agree))
     return out
 
 

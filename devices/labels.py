@@ -70,6 +70,29 @@ class LabelSet:
     def role_ids(self, role: str) -> list[int]:
         return [c.id for c in self.classes if c.role == role]
 
+    def lut_from_names(self, source: str, names: list[str]) -> np.ndarray:
+        """uint8 256-entry lookup: source class index -> our id, by this set's mapping for
+        `source` (unmapped and out-of-range indices -> our ignore index)."""
+        if source not in self.mappings:
+            raise ConfigError(
+                f"label set '{self.name}' has no mapping from '{source}'; known: {sorted(self.mappings)}"
+            )
+        mapping = self.mappings[source]
+        lut = np.full(256, self.ignore_index, np.uint8)
+        for k, name in enumerate(names[:256]):
+            if name in mapping:
+                lut[k] = self.id_of(mapping[name])
+        return lut
+
+    def lut_from(self, other: LabelSet) -> np.ndarray:
+        """Lookup from another shipped label set's ids to ours (identity for the same set)."""
+        if other.name == self.name:
+            lut = np.arange(256, dtype=np.uint8)
+            lut[len(self.classes) :] = self.ignore_index
+            lut[self.ignore_index] = self.ignore_index
+            return lut
+        return self.lut_from_names(other.name, other.names)
+
     def colorize(self, labels: np.ndarray) -> np.ndarray:
         """uint8 HxW ids -> uint8 HxWx3 RGB."""
         return self.palette()[labels]

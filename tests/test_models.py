@@ -53,10 +53,14 @@ def test_registry_and_sizes_match_the_paper() -> None:
 
 def test_roles_come_from_the_onnx_metadata(tmp_path) -> None:  # type: ignore[no-untyped-def]
     model = create_model("enet", 12).eval()
-    path = export_onnx(model, ModelMeta(model="enet", label_set=LABELS, width=64, height=48), tmp_path / "m.onnx")
+    path = export_onnx(
+        model, ModelMeta(model="enet", label_set=LABELS, width=64, height=48), tmp_path / "m.onnx"
+    )
     seg = Segmenter(path)
     assert seg.meta.model == "enet" and (seg.meta.width, seg.meta.height) == (64, 48)
-    assert [(c.name, c.role, c.color) for c in seg.labels.classes] == [(c.name, c.role, c.color) for c in LABELS.classes]
+    assert [(c.name, c.role, c.color) for c in seg.labels.classes] == [
+        (c.name, c.role, c.color) for c in LABELS.classes
+    ]
     rgb = np.random.default_rng(0).integers(0, 255, (75, 101, 3), dtype=np.uint8)
     out = seg.segment_image(rgb)
     assert out.classes.shape == (75, 101) and out.classes.dtype == np.uint8
@@ -64,7 +68,7 @@ def test_roles_come_from_the_onnx_metadata(tmp_path) -> None:  # type: ignore[no
     assert np.array_equal(out.traversable, trav)
     assert np.array_equal(out.obstacle, np.isin(out.classes, LABELS.role_ids("obstacle")))
     conf = Segmenter(path, confidence=True).segment_image(rgb).confidence
-    assert conf is not None and conf.shape == (75, 101) and 0.0 < conf.min() and conf.max() <= 1.0
+    assert conf is not None and conf.shape == (75, 101) and conf.min() > 0.0 and conf.max() <= 1.0
 
 
 def test_bad_model_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -77,10 +81,16 @@ def test_bad_model_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
     import onnx
     from onnx import TensorProto, helper
 
-    graph = helper.make_graph([helper.make_node("Relu", ["image"], ["logits"])], "g",
-                              [helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, 4, 4])],
-                              [helper.make_tensor_value_info("logits", TensorProto.FLOAT, [1, 3, 4, 4])])
-    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(tmp_path / "plain.onnx"))
+    graph = helper.make_graph(
+        [helper.make_node("Relu", ["image"], ["logits"])],
+        "g",
+        [helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, 4, 4])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, [1, 3, 4, 4])],
+    )
+    onnx.save(
+        helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]),
+        str(tmp_path / "plain.onnx"),
+    )
     with pytest.raises(ModelError, match="no assist metadata"):
         Segmenter(tmp_path / "plain.onnx")
 

@@ -10,7 +10,7 @@ from assist.models import create_model
 from assist.runtime import ModelMeta
 from devices.labels import load_label_set
 
-NO_TORCH = textwrap.dedent('''
+NO_TORCH = textwrap.dedent("""
     import sys
     sys.modules["torch"] = None  # any `import torch` now raises ImportError
     import numpy as np
@@ -20,13 +20,19 @@ NO_TORCH = textwrap.dedent('''
     assert out.classes.shape == (60, 80)
     assert "torch" not in [m for m in sys.modules if sys.modules[m] is not None]
     print("ok", seg.meta.model)
-''')
+""")
 
 
 def test_runtime_imports_and_runs_without_torch(tmp_path: Path) -> None:
     model = create_model("enet", 12).eval()
     with torch.inference_mode():
-        path = export_onnx(model, ModelMeta(model="enet", label_set=load_label_set(), width=64, height=48), tmp_path / "m.onnx")
-    out = subprocess.run([sys.executable, "-c", NO_TORCH, str(path)], capture_output=True, text=True, timeout=120)
+        path = export_onnx(
+            model,
+            ModelMeta(model="enet", label_set=load_label_set(), width=64, height=48),
+            tmp_path / "m.onnx",
+        )
+    out = subprocess.run(
+        [sys.executable, "-c", NO_TORCH, str(path)], capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok enet"

@@ -15,7 +15,11 @@ from devices.labels import load_label_set
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("ckpt") / "enet.pt"
-    save_checkpoint(path, create_model("enet", 12), ModelMeta(model="enet", label_set=load_label_set(), width=96, height=72))
+    save_checkpoint(
+        path,
+        create_model("enet", 12),
+        ModelMeta(model="enet", label_set=load_label_set(), width=96, height=72),
+    )
     return path
 
 
@@ -28,21 +32,63 @@ def test_export_then_segment_a_folder(tmp_path: Path, checkpoint: Path, capsys) 
     cv2.imwrite(str(images / "a.png"), rng.integers(0, 255, (90, 130, 3), dtype=np.uint8))
     cv2.imwrite(str(images / "b.jpg"), rng.integers(0, 255, (50, 70, 3), dtype=np.uint8))
     (images / "notes.txt").write_text("not an image")
-    assert main(["segment", str(images), "--out", str(tmp_path / "out"), "--model", str(tmp_path / "m.onnx"), "-q"]) == 0
+    assert (
+        main(
+            [
+                "segment",
+                str(images),
+                "--out",
+                str(tmp_path / "out"),
+                "--model",
+                str(tmp_path / "m.onnx"),
+                "-q",
+            ]
+        )
+        == 0
+    )
     a = cv2.imread(str(tmp_path / "out" / "a.png"), cv2.IMREAD_UNCHANGED)
     assert a.shape == (90, 130) and a.dtype == np.uint8 and a.max() < 12
     assert cv2.imread(str(tmp_path / "out" / "b.png"), cv2.IMREAD_UNCHANGED).shape == (50, 70)
     assert (tmp_path / "out" / "a_overlay.jpg").exists()
     classes = json.loads((tmp_path / "out" / "classes.json").read_text())
-    assert classes[1] == {"id": 1, "name": "sidewalk", "color": [244, 35, 232], "role": "traversable"}
+    assert classes[1] == {
+        "id": 1,
+        "name": "sidewalk",
+        "color": [244, 35, 232],
+        "role": "traversable",
+    }
 
 
 def test_segment_errors(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
-    assert main(["segment", str(tmp_path / "nothing.png"), "--out", str(tmp_path / "o"), "--model", "x.onnx"]) == 2
+    assert (
+        main(
+            [
+                "segment",
+                str(tmp_path / "nothing.png"),
+                "--out",
+                str(tmp_path / "o"),
+                "--model",
+                "x.onnx",
+            ]
+        )
+        == 2
+    )
     assert "no such file or folder" in capsys.readouterr().err
     img = tmp_path / "i.png"
     cv2.imwrite(str(img), np.zeros((8, 8, 3), np.uint8))
-    assert main(["segment", str(img), "--out", str(tmp_path / "o"), "--model", str(tmp_path / "missing.onnx")]) == 2
+    assert (
+        main(
+            [
+                "segment",
+                str(img),
+                "--out",
+                str(tmp_path / "o"),
+                "--model",
+                str(tmp_path / "missing.onnx"),
+            ]
+        )
+        == 2
+    )
     assert "model file not found" in capsys.readouterr().err
 
 

@@ -27,6 +27,7 @@ TERRAIN, BUILDING, VEGETATION, POLE = (
     _L.id_of(n) for n in ("terrain", "building", "vegetation", "pole")
 )
 VEHICLE, PERSON, SKY, OBSTACLE = (_L.id_of(n) for n in ("vehicle", "person", "sky", "obstacle"))
+SIGN = _L.id_of("sign")
 
 CURB_STONE_M = 0.15  # width of the curb stone on top of the sidewalk edge
 PAINT_M = 0.003  # thickness of road paint above the asphalt
@@ -686,7 +687,7 @@ def _furniture(
             y + 0.3,
             z0 + 2.0,
             z0 + 2.6,
-            POLE,
+            SIGN,
             "sign",
             _pick(rng, [(0.9, 0.9, 0.95), (0.2, 0.3, 0.8), (0.85, 0.15, 0.1)]),
             bottom=True,

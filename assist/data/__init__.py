@@ -1,0 +1,1 @@
+"""Training data: datasets (CamVid, Cityscapes, Mapillary Vistas, labelled walks) and augmentations."""

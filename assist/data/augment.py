@@ -1,0 +1,93 @@
+"""The paper's augmentations (Sec. 3D), each switchable for with/without studies.
+
+Geometry: horizontal flip (p = 0.5); random rescale of the height by U[0.5, 1.0] with an
+independent width factor, then a random crop to the training size; rotation by U[-20, 20] deg
+without cropping (corners become ignore). Texture: brightness, contrast and saturation by
+U[0.8, 1.2]; hue shift by U[-0.2, 0.2] of the hue circle (HSV); sharpness by U[0.9, 1.1].
+Labels follow the geometry with nearest-neighbour sampling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from devices.schema import spec
+
+
+@dataclass(kw_only=True)
+class AugmentConfig:
+    # Horizontal flip with probability 0.5.
+    flip: bool = spec(default=True)
+    # Rescale (height U[0.5, 1.0], independent width factor) of a 2x-size base, then crop.
+    scale: bool = spec(default=True)
+    # Rotation by U[-20, 20] degrees, no cropping.
+    rotate: bool = spec(default=True)
+    # Brightness, contrast, saturation by U[0.8, 1.2].
+    color: bool = spec(default=True)
+    # Hue shift by U[-0.2, 0.2] of the hue circle.
+    hue: bool = spec(default=True)
+    # Sharpness by U[0.9, 1.1].
+    sharpness: bool = spec(default=True)
+
+
+def _sharpness(img: np.ndarray, factor: float) -> np.ndarray:
+    """PIL-style: blend with a smoothed copy (factor < 1 softens, > 1 sharpens)."""
+    kernel = np.array([[1, 1, 1], [1, 5, 1], [1, 1, 1]], np.float32) / 13.0
+    smooth = cv2.filter2D(img, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+    return smooth + factor * (img - smooth)
+
+
+def augment(
+    rgb: np.ndarray,
+    labels: np.ndarray,
+    size: tuple[int, int],
+    cfg: AugmentConfig,
+    rng: np.random.Generator,
+    ignore_index: int = 255,
+) -> tuple[np.ndarray, np.ndarray]:
+    """uint8 HxWx3 RGB + uint8 HxW ids -> the same at `size` (width, height), augmented."""
+    w, h = size
+    if cfg.flip and rng.random() < 0.5:
+        rgb, labels = rgb[:, ::-1], labels[:, ::-1]
+    if cfg.scale:
+        bw, bh = 2 * w, 2 * h  # homogenised base (the paper: 640x480 for 320x240 crops)
+        sh, sw = rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0)
+        nw, nh = max(w, round(bw * sw)), max(h, round(bh * sh))
+        rgb = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_LINEAR)
+        labels = cv2.resize(labels, (nw, nh), interpolation=cv2.INTER_NEAREST)
+        x0, y0 = int(rng.integers(0, nw - w + 1)), int(rng.integers(0, nh - h + 1))
+        rgb, labels = rgb[y0 : y0 + h, x0 : x0 + w], labels[y0 : y0 + h, x0 : x0 + w]
+    else:
+        rgb = cv2.resize(np.ascontiguousarray(rgb), (w, h), interpolation=cv2.INTER_AREA)
+        labels = cv2.resize(np.ascontiguousarray(labels), (w, h), interpolation=cv2.INTER_NEAREST)
+    if cfg.rotate:
+        angle = float(rng.uniform(-20.0, 20.0))
+        m = cv2.getRotationMatrix2D(((w - 1) / 2, (h - 1) / 2), angle, 1.0)
+        rgb = cv2.warpAffine(
+            np.ascontiguousarray(rgb), m, (w, h), flags=cv2.INTER_LINEAR, borderValue=(0, 0, 0)
+        )
+        labels = cv2.warpAffine(
+            np.ascontiguousarray(labels),
+            m,
+            (w, h),
+            flags=cv2.INTER_NEAREST,
+            borderValue=ignore_index,
+        )
+    img = np.ascontiguousarray(rgb).astype(np.float32) / 255.0
+    if cfg.color:
+        img = img * rng.uniform(0.8, 1.2)  # brightness
+        mean = float((img @ np.array([0.299, 0.587, 0.114], np.float32)).mean())
+        img = (img - mean) * rng.uniform(0.8, 1.2) + mean  # contrast
+        grey = (img @ np.array([0.299, 0.587, 0.114], np.float32))[..., None]
+        img = (img - grey) * rng.uniform(0.8, 1.2) + grey  # saturation
+    if cfg.hue:
+        hsv = cv2.cvtColor(np.clip(img, 0, 1), cv2.COLOR_RGB2HSV)  # H in degrees for float input
+        hsv[..., 0] = np.mod(hsv[..., 0] + 360.0 * rng.uniform(-0.2, 0.2), 360.0)
+        img = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
+    if cfg.sharpness:
+        img = _sharpness(img, float(rng.uniform(0.9, 1.1)))
+    out = (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
+    return out, np.ascontiguousarray(labels)

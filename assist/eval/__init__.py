@@ -1,0 +1,1 @@
+"""Evaluation: metrics as in the ERF-PSPNet paper (Sec. 4A)."""

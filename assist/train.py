@@ -1,0 +1,414 @@
+"""`assist train`: the paper's recipe (Sec. 4B) driven by a YAML config (config/train/*.yaml).
+
+Focal loss with gamma 2 (Eq. 5, as NLL of (1 - p)^gamma log p with optional class weights) or
+cross-entropy; two stages (the encoder on 1/8-resolution labels, then the whole network); Adam
+with exponential learning-rate decay per epoch and weight decay; the paper's augmentations.
+Checkpoints (`last.pt` every epoch, `best.pt` on the best validation mIoU) resume exactly and
+load with `weights_only=True`. Each epoch appends to `log.jsonl` and redraws `curves.png`.
+Runs unchanged under `torchrun --nproc_per_node N` (DistributedDataParallel; gloo on CPU).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import torch.nn.functional as F
+from torch import nn
+from torch.utils.data import DataLoader, Dataset, DistributedSampler, RandomSampler
+from tqdm import tqdm
+
+from assist.data.augment import AugmentConfig, augment
+from assist.data.datasets import Mixture, SourceConfig, open_source
+from assist.eval.metrics import confusion, iou, mean_defined
+from assist.export import load_checkpoint, save_checkpoint
+from assist.models import create_model
+from assist.models.erfpspnet import ERFPSPNet
+from assist.runtime import ModelMeta
+from devices.labels import LabelSet, load_label_set
+from devices.schema import load_yaml, spec
+
+
+@dataclass(kw_only=True)
+class StageConfig:
+    # "encoder" (ERF-PSPNet encoder on 1/8-resolution labels) or "full".
+    name: str = spec(choices=("encoder", "full"))
+    # Epochs in this stage.
+    epochs: int = spec(range=(0, 10000))
+
+
+@dataclass(kw_only=True)
+class LossConfig:
+    # focal (the paper) or ce (cross-entropy).
+    kind: str = spec(default="focal", choices=("focal", "ce"))
+    # Focal exponent gamma.
+    gamma: float = spec(default=2.0, range=(0.0, 10.0))
+    # Optional per-class weights (one per class of the label set).
+    class_weights: list[float] | None = spec(default=None, range=(0.0, 1000.0))
+
+
+@dataclass(kw_only=True)
+class OptimConfig:
+    # Adam learning rate at the start of each stage.
+    lr: float = spec(default=5e-5, range=(1e-7, 1.0))
+    # Exponential decay factor per epoch (the paper: "decreases exponentially").
+    lr_decay: float = spec(default=0.98, range=(0.5, 1.0))
+    weight_decay: float = spec(default=2e-4, range=(0.0, 1.0))
+
+
+@dataclass(kw_only=True)
+class SyntheticConfig:
+    # Camera profiles to render walks through.
+    profiles: list[str] = spec()
+    # Walk seeds (each rendered through every profile).
+    seeds: list[int] = spec()
+    # Frames per walk.
+    frames: int = spec(default=300, range=(1, 100000))
+    # Render size [width, height].
+    size: tuple[int, int] = spec(default=(320, 240), range=(16, 4096))
+    # Folder the walks are rendered into (reused if already complete).
+    out: str = spec(default="assist-data/synthetic")
+
+
+@dataclass(kw_only=True)
+class TrainConfig:
+    # Model name (assist models).
+    model: str = spec()
+    # Label set the model predicts.
+    label_set: str = spec(default="assist")
+    # Training crop and export size, pixels.
+    width: int = spec(default=320, range=(16, 4096))
+    height: int = spec(default=240, range=(16, 4096))
+    batch_size: int = spec(default=8, range=(1, 4096))
+    # Samples drawn (with the source weights) per epoch.
+    samples_per_epoch: int = spec(default=512, range=(1, 10**7))
+    # DataLoader worker processes.
+    workers: int = spec(default=0, range=(0, 64))
+    seed: int = spec(default=0)
+    # Validation: at most this many images per source (0 = all).
+    val_max: int = spec(default=0, range=(0, 10**6))
+    # Training sources and their weights.
+    train: list[SourceConfig] = spec()
+    # Validation sources (mIoU per epoch; the first decides the best checkpoint).
+    val: list[SourceConfig] = spec(default=[])
+    # Synthetic walks rendered before training (referenced by a `walks` source).
+    synthetic: SyntheticConfig | None = spec(default=None)
+    augment: AugmentConfig = spec(default=AugmentConfig())
+    loss: LossConfig = spec(default=LossConfig())
+    optim: OptimConfig = spec(default=OptimConfig())
+    stages: list[StageConfig] = spec()
+    # Stop after this many optimiser steps in total (0 = no limit; for smoke tests).
+    max_steps: int = spec(default=0, range=(0, 10**9))
+
+
+MEAN = (0.485, 0.456, 0.406)
+STD = (0.229, 0.224, 0.225)
+
+
+def focal_loss(
+    logits: torch.Tensor,
+    target: torch.Tensor,
+    gamma: float,
+    weight: torch.Tensor | None,
+    ignore: int,
+) -> torch.Tensor:
+    """The paper's Eq. 5: NLL of (1 - p)^gamma * log p, averaged over labelled pixels."""
+    logp = F.log_softmax(logits, dim=1)
+    return F.nll_loss(
+        (1.0 - logp.exp()) ** gamma * logp, target, weight=weight, ignore_index=ignore
+    )
+
+
+class TrainSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
+    """Augmented, normalised samples of a Mixture; randomness from (seed, epoch, index)."""
+
+    def __init__(self, mix: Mixture, cfg: TrainConfig, ignore: int) -> None:
+        self.mix, self.cfg, self.ignore = mix, cfg, ignore
+        self.epoch = 0
+        self.mean = np.asarray(MEAN, np.float32) * 255
+        self.std = np.asarray(STD, np.float32) * 255
+
+    def __len__(self) -> int:
+        return len(self.mix)
+
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
+        rgb, lab = self.mix.load(i)
+        rng = np.random.default_rng([self.cfg.seed, self.epoch, i])
+        rgb, lab = augment(
+            rgb, lab, (self.cfg.width, self.cfg.height), self.cfg.augment, rng, self.ignore
+        )
+        x = (rgb.astype(np.float32) - self.mean) / self.std
+        return torch.from_numpy(x.transpose(2, 0, 1).copy()), torch.from_numpy(lab.astype(np.int64))
+
+
+def prepare_synthetic(cfg: SyntheticConfig, progress: bool) -> list[Path]:
+    """Render (or reuse) the configured synthetic walks."""
+    from devices.synthetic.record import render_walk
+    from devices.walk import Walk, WalkError
+
+    out = []
+    for profile in cfg.profiles:
+        for seed in cfg.seeds:
+            path = Path(cfg.out) / f"{profile}-seed{seed}"
+            try:
+                if Walk.open(path).meta.complete and len(Walk.open(path)) == cfg.frames:
+                    out.append(path)
+                    continue
+            except WalkError:
+                pass
+            render_walk(
+                path, profile, seed, cfg.frames, size=cfg.size, overwrite=True, progress=progress
+            )
+            out.append(path)
+    return out
+
+
+def evaluate(
+    model: nn.Module, sources: list[Any], cfg: TrainConfig, labels: LabelSet
+) -> dict[str, Any]:
+    """mIoU (over classes present) per validation source, at the label resolution."""
+    import cv2
+
+    model.eval()
+    n = len(labels.classes)
+    results: dict[str, Any] = {}
+    mean = np.asarray(MEAN, np.float32) * 255
+    std = np.asarray(STD, np.float32) * 255
+    with torch.inference_mode():
+        for ds in sources:
+            conf = np.zeros((n, n), np.int64)
+            count = len(ds) if not cfg.val_max else min(len(ds), cfg.val_max)
+            for k in np.linspace(0, len(ds) - 1, count).round().astype(int):
+                rgb, lab = ds.load(int(k))
+                small = cv2.resize(rgb, (cfg.width, cfg.height), interpolation=cv2.INTER_AREA)
+                x = torch.from_numpy(
+                    ((small.astype(np.float32) - mean) / std).transpose(2, 0, 1)[None].copy()
+                )
+                logits = model(x)
+                logits = F.interpolate(logits, size=lab.shape, mode="bilinear", align_corners=False)
+                conf += confusion(logits[0].argmax(0).numpy(), lab, n, labels.ignore_index)
+            per = iou(conf)
+            results[ds.name] = {
+                "miou": mean_defined(per),
+                "iou": {
+                    labels.names[c]: (None if math.isnan(v) else round(float(v), 4))
+                    for c, v in enumerate(per)
+                },
+            }
+    model.train()
+    return results
+
+
+def _plot(history: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
+    ep = [h["global_epoch"] for h in history]
+    a.plot(ep, [h["loss"] for h in history], marker=".")
+    a.set_xlabel("epoch")
+    a.set_ylabel("training loss")
+    a.grid(alpha=0.3)
+    names = list(history[-1].get("val", {}))
+    for name in names:
+        b.plot(
+            ep,
+            [h.get("val", {}).get(name, {}).get("miou", float("nan")) for h in history],
+            marker=".",
+            label=name,
+        )
+    b.set_xlabel("epoch")
+    b.set_ylabel("validation mIoU")
+    b.grid(alpha=0.3)
+    if names:
+        b.legend()
+    for h in history:
+        if h["epoch"] == 1 and h["global_epoch"] > 1:
+            for ax in (a, b):
+                ax.axvline(h["global_epoch"] - 0.5, color="grey", ls="--", lw=0.8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def train(
+    cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = True
+) -> dict[str, Any]:
+    """Run the recipe; returns the last history entry. Rank 0 writes everything."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group("gloo")
+    main = rank == 0
+    torch.manual_seed(cfg.seed)
+    labels = load_label_set(cfg.label_set)
+    n = len(labels.classes)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.synthetic is not None:
+        if main:
+            prepare_synthetic(cfg.synthetic, progress)
+        if world > 1:
+            dist.barrier()
+    train_sets = [open_source(s, labels) for s in cfg.train]
+    val_sets = [open_source(s, labels) for s in cfg.val]
+    mix = Mixture(train_sets, [s.weight for s in cfg.train], cfg.samples_per_epoch, cfg.seed)
+    data = TrainSet(mix, cfg, labels.ignore_index)
+    sampler = (
+        DistributedSampler(data, num_replicas=world, rank=rank, shuffle=True, seed=cfg.seed)
+        if world > 1
+        else RandomSampler(data)
+    )
+    loader = DataLoader(
+        data, batch_size=cfg.batch_size, sampler=sampler, num_workers=cfg.workers, drop_last=True
+    )
+    model = create_model(cfg.model, n)
+    meta = ModelMeta(
+        model=cfg.model, label_set=labels, width=cfg.width, height=cfg.height, mean=MEAN, std=STD
+    )
+    weight = (
+        torch.tensor(cfg.loss.class_weights, dtype=torch.float32)
+        if cfg.loss.class_weights
+        else None
+    )
+    if weight is not None and len(weight) != n:
+        raise ValueError(
+            f"loss.class_weights has {len(weight)} values, the label set '{labels.name}' has {n} classes"
+        )
+    stages = [
+        s for s in cfg.stages if s.epochs > 0 and (s.name == "full" or isinstance(model, ERFPSPNet))
+    ]
+    history: list[dict[str, Any]] = []
+    start_stage, start_epoch, best, steps = 0, 0, -1.0, 0
+    opt_state: dict[str, Any] | None = None
+    if resume and (out / "last.pt").exists():
+        ck = load_checkpoint(out / "last.pt")
+        model.load_state_dict(ck.model.state_dict())
+        st = ck.state
+        start_stage, start_epoch, best, steps = st["stage"], st["epoch"], st["best"], st["steps"]
+        history = json.loads(st["history"])
+        opt_state = st["optimizer"]
+    ddp: nn.Module = (
+        nn.parallel.DistributedDataParallel(model, find_unused_parameters=True)
+        if world > 1
+        else model
+    )
+    global_epoch = len(history)
+    for si in range(start_stage, len(stages)):
+        stage = stages[si]
+        if isinstance(model, ERFPSPNet):
+            model.encoder_only = stage.name == "encoder"
+        first = start_epoch if si == start_stage else 0
+        if first >= stage.epochs:
+            continue  # finished in an earlier run
+        optim = torch.optim.Adam(
+            model.parameters(), lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay
+        )
+        if opt_state is not None and si == start_stage:
+            optim.load_state_dict(opt_state)
+        for group in optim.param_groups:
+            group["lr"] = cfg.optim.lr * cfg.optim.lr_decay**first
+        for epoch in range(first, stage.epochs):
+            global_epoch += 1
+            data.epoch = global_epoch
+            mix.set_epoch(global_epoch)
+            if isinstance(sampler, DistributedSampler):
+                sampler.set_epoch(global_epoch)
+            t0 = time.time()
+            losses = []
+            bar = tqdm(
+                loader,
+                desc=f"{stage.name} {epoch + 1}/{stage.epochs}",
+                unit="batch",
+                disable=not (progress and main),
+                leave=False,
+            )
+            ddp.train()
+            for x, y in bar:
+                logits = ddp(x)
+                if logits.shape[-2:] != y.shape[-2:]:  # encoder stage: labels at 1/8 resolution
+                    y = F.interpolate(y[:, None].float(), size=logits.shape[-2:], mode="nearest")[
+                        :, 0
+                    ].long()
+                if cfg.loss.kind == "focal":
+                    loss = focal_loss(logits, y, cfg.loss.gamma, weight, labels.ignore_index)
+                else:
+                    loss = F.cross_entropy(
+                        logits, y, weight=weight, ignore_index=labels.ignore_index
+                    )
+                optim.zero_grad(set_to_none=True)
+                loss.backward()
+                optim.step()
+                losses.append(float(loss.detach()))
+                steps += 1
+                bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}")
+                if cfg.max_steps and steps >= cfg.max_steps:
+                    break
+            for group in optim.param_groups:
+                group["lr"] *= cfg.optim.lr_decay
+            entry: dict[str, Any] = {
+                "stage": stage.name,
+                "epoch": epoch + 1,
+                "global_epoch": global_epoch,
+                "loss": float(np.mean(losses)) if losses else float("nan"),
+                "lr": optim.param_groups[0]["lr"],
+                "steps": steps,
+                "world": world,
+            }
+            if main:
+                if val_sets:
+                    entry["val"] = evaluate(model, val_sets, cfg, labels)
+                entry["time_s"] = round(time.time() - t0, 1)
+                history.append(entry)
+                with open(out / "log.jsonl", "a") as fh:
+                    fh.write(json.dumps(entry) + "\n")
+                score = (
+                    entry.get("val", {}).get(val_sets[0].name, {}).get("miou", -1.0)
+                    if val_sets
+                    else -entry["loss"]
+                )
+                state = {
+                    "stage": si,
+                    "epoch": epoch + 1,
+                    "best": best,
+                    "steps": steps,
+                    "history": json.dumps(history),
+                    "optimizer": optim.state_dict(),
+                }
+                if stage.name == "full" and score > best:
+                    best = state["best"] = score
+                    save_checkpoint(out / "best.pt", model, meta, **state)
+                save_checkpoint(out / "last.pt", model, meta, **state)
+                _plot(history, out / "curves.png")
+                if progress:
+                    val = " ".join(
+                        f"{k} mIoU {v['miou']:.3f}" for k, v in entry.get("val", {}).items()
+                    )
+                    print(
+                        f"[{stage.name} {epoch + 1}/{stage.epochs}] loss {entry['loss']:.4f} {val} ({entry['time_s']} s)",
+                        flush=True,
+                    )
+            if world > 1:
+                dist.barrier()
+            if cfg.max_steps and steps >= cfg.max_steps:
+                break
+        if cfg.max_steps and steps >= cfg.max_steps:
+            break
+    if isinstance(model, ERFPSPNet):
+        model.encoder_only = False
+    if world > 1:
+        dist.destroy_process_group()
+    return history[-1] if history else {}
+
+
+def load_config(path: Path | str) -> TrainConfig:
+    return load_yaml(path, TrainConfig)

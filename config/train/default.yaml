@@ -1,0 +1,42 @@
+# The recipe of the shipped default model (config/models/default.onnx):
+#   assist train --config config/train/default.yaml --out runs/default
+# The paper's recipe (Adam, focal loss gamma 2, exponential decay, weight decay 2e-4, two stages,
+# its augmentations) at a CPU budget: 2 cores, about an hour. With so few epochs the paper's
+# 5e-5 learning rate (for 300 epochs on Vistas) barely moves a network trained from scratch,
+# so this recipe starts at 1e-3 and decays by 0.92 per epoch; see paper.yaml for the paper's values.
+model: erfpsp-seq
+label_set: assist
+# Training crop and export size, pixels.
+width: 320
+height: 240
+batch_size: 8
+# Samples per epoch, drawn from the sources by weight.
+samples_per_epoch: 400
+workers: 2
+seed: 0
+val_max: 0
+train:
+  # CamVid train (real streets; CC BY-NC 4.0, research use).
+  - {kind: camvid, root: ../shared/data/camvid, split: train, weight: 0.55}
+  # Synthetic walks through every camera profile (curbs, crosswalks, the pedestrian viewpoint).
+  - {kind: walks, root: assist-data/synthetic, weight: 0.45, every: 3}
+val:
+  - {kind: camvid, root: ../shared/data/camvid, split: val}
+synthetic:
+  profiles: [glasses, prgbd, d435, zedmini, oakd]
+  seeds: [101, 102]
+  frames: 240
+  size: [320, 240]
+  out: assist-data/synthetic
+augment: {flip: true, scale: true, rotate: true, color: true, hue: true, sharpness: true}
+loss: {kind: focal, gamma: 2.0}
+optim:
+  # Adam learning rate at the start of each stage.
+  lr: 1.0e-3
+  # Exponential decay per epoch.
+  lr_decay: 0.92
+  weight_decay: 2.0e-4
+stages:
+  # Stage 1: the encoder on 1/8-resolution labels; stage 2: the whole network.
+  - {name: encoder, epochs: 5}
+  - {name: full, epochs: 20}
