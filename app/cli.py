@@ -7,12 +7,17 @@ import json
 import logging
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from devices.camera import CameraError
 from devices.schema import ConfigError
 from devices.walk import WalkError
+
+if TYPE_CHECKING:
+    from assist.eval.evaluate import Method, Sample
+    from devices.labels import LabelSet
 
 #: Errors that are the user's to fix: printed as one line, exit code 2, no traceback.
 USER_ERRORS: tuple[type[Exception], ...] = (
@@ -159,6 +164,116 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _model_methods(paths: list[str], threads: int | None) -> list[Method]:
+    """Evaluation methods for ONNX files or checkpoints (exported to a temporary ONNX)."""
+    import tempfile
+
+    from assist.eval.evaluate import ModelMethod
+
+    methods: list[Method] = []
+    for p in paths:
+        if p.endswith(".pt"):
+            from assist.export import export_onnx, load_checkpoint
+
+            ck = load_checkpoint(p)
+            onnx_path = Path(tempfile.mkdtemp()) / f"{Path(p).stem}.onnx"
+            export_onnx(ck.model, ck.meta, onnx_path)
+            methods.append(ModelMethod(onnx_path, name=Path(p).stem, threads=threads))
+        else:
+            methods.append(ModelMethod(p, threads=threads))
+    return methods
+
+
+def _data_samples(spec: str, labels: LabelSet) -> Iterator[Sample]:
+    """KIND:ROOT[:SPLIT] -> evaluation samples in `labels` (walks keep depth and intrinsics)."""
+    from assist.data.datasets import SourceConfig, WalkDataset, open_source
+    from assist.eval.evaluate import Sample
+
+    parts = spec.split(":")
+    if len(parts) not in (2, 3):
+        raise ConfigError(
+            f"--data '{spec}': expected KIND:ROOT[:SPLIT], e.g. camvid:../shared/data/camvid:val"
+        )
+    kind, root = parts[0], parts[1]
+    split = parts[2] if len(parts) == 3 else "val"
+    ds = open_source(SourceConfig(kind=kind, root=root, split=split), labels)
+    if isinstance(ds, WalkDataset):
+        for w_idx, k in ds.items:
+            f = ds.walks[w_idx].frame(k)
+            assert f.labels is not None
+            yield Sample(
+                f.color,
+                ds.luts[w_idx][f.labels],
+                f.depth,
+                f.intrinsics,
+                f.imu.gravity if f.imu else None,
+            )
+    else:
+        for k in range(len(ds)):
+            rgb, lab = ds.load(k)
+            yield Sample(rgb, lab)
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from app.segment import DEFAULT_MODEL
+    from assist.eval.evaluate import DepthMethod, evaluate
+    from devices.labels import load_label_set
+
+    models = list(args.model or [])
+    if args.suite == "paper":
+        from assist.eval.study import run_study
+
+        if not models:
+            if not DEFAULT_MODEL.exists():
+                raise ConfigError(f"no --model given and no default model at {DEFAULT_MODEL}")
+            models = [str(DEFAULT_MODEL)]
+        path = run_study(
+            _model_methods(models, args.threads),
+            Path(args.out),
+            frames=args.frames,
+            progress=not args.quiet,
+        )
+        print(f"wrote {path} (with fig6_range_accuracy.png and results.json)")
+        return 0
+    if not args.data:
+        raise ConfigError("give --data KIND:ROOT[:SPLIT] (or --suite paper)")
+    methods = _model_methods(models, args.threads) + [
+        DepthMethod(m, fill=args.fill) for m in (args.method or [])
+    ]
+    if not methods:
+        raise ConfigError("give --model FILE and/or --method ransac|freespace")
+    labels = load_label_set("assist")
+    report: dict[str, object] = {}
+    for m in methods:
+        if args.suite == "robustness":
+            from assist.eval.robustness import run_suite
+
+            samples = [s for spec in args.data for s in _data_samples(spec, labels)]
+            rows = run_suite(m, samples, labels)
+            report[m.name] = rows
+            print(f"{m.name}: robustness")
+            for r in rows:
+                print(
+                    f"  {r['perturbation']:<13} {r['strength']:<14} tPA {r['tPA']}  mPA {r.get('mPA')}  "
+                    f"drop {r.get('tPA_drop', '')}"
+                )
+            continue
+        for spec in args.data:
+            s = evaluate(m, _data_samples(spec, labels), labels).summary()
+            report[f"{m.name} on {spec}"] = s
+            line = f"{m.name} on {spec}: {s['frames']} images, tPA {s['tPA']}"
+            if "mIoU" in s:
+                line += f", mIoU {s['mIoU']}, mPA {s['mPA']}"
+                line += ", IoU " + ", ".join(
+                    f"{k} {v}" for k, v in s["iou"].items() if v is not None
+                )
+            print(line)
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def cmd_models(args: argparse.Namespace) -> int:
     from assist.models import REGISTRY, create_model
     from assist.models.stats import count_macs, count_params
@@ -289,6 +404,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(fn=cmd_train)
 
+    p = sub.add_parser(
+        "eval",
+        help="evaluate models and depth baselines; --suite paper runs the cross-camera study",
+    )
+    p.add_argument(
+        "--suite",
+        choices=("data", "paper", "robustness"),
+        default="data",
+        help="data: metrics on --data; paper: the four-camera study; robustness: perturbations [data]",
+    )
+    p.add_argument(
+        "--model", nargs="+", help="ONNX models or checkpoints (.pt) [paper: the default model]"
+    )
+    p.add_argument(
+        "--method", nargs="+", choices=("ransac", "freespace"), help="depth-only baselines"
+    )
+    p.add_argument(
+        "--fill", action="store_true", help="fill sparse depth before the depth baselines"
+    )
+    p.add_argument(
+        "--data",
+        nargs="+",
+        help="KIND:ROOT[:SPLIT], e.g. camvid:../shared/data/camvid:val or walks:DIR",
+    )
+    p.add_argument(
+        "--frames", type=int, default=150, help="paper: frames rendered per camera [150]"
+    )
+    p.add_argument(
+        "--out", default="assist-out/study", help="paper: report folder [assist-out/study]"
+    )
+    p.add_argument("--json", help="data/robustness: write the metrics as JSON")
+    p.add_argument("--threads", type=int, help="onnxruntime threads [all cores]")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(fn=cmd_eval)
+
     p = sub.add_parser("models", help="the segmentation models with parameters and GMACs")
     p.add_argument(
         "--classes", type=int, default=28, help="output classes [28, the paper's Vistas set]"
@@ -345,7 +495,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     fn: Callable[[argparse.Namespace], int] = args.fn
     errors = USER_ERRORS
-    if args.command in ("export", "segment", "bench", "train"):
+    if args.command in ("export", "segment", "bench", "train", "eval"):
         from assist.data.datasets import DatasetError
         from assist.runtime import ModelError
 
