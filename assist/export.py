@@ -27,6 +27,20 @@ class Checkpoint:
     state: dict[str, Any]  # training state (epoch, optimiser, ...) when present
 
 
+def _check_classes(model: nn.Module, meta: ModelMeta) -> None:
+    """The model's output channels must match the label set it is described with."""
+    was = model.training
+    model.eval()
+    with torch.inference_mode():
+        channels = int(model(torch.zeros(1, 3, 64, 64)).shape[1])
+    model.train(was)
+    n = len(meta.label_set.classes)
+    if channels != n:
+        raise ModelError(
+            f"model '{meta.model}' outputs {channels} classes but label set '{meta.label_set.name}' has {n}"
+        )
+
+
 def save_checkpoint(path: Path | str, model: nn.Module, meta: ModelMeta, **state: Any) -> None:
     """A torch checkpoint that `load_checkpoint` can read with weights_only=True."""
     torch.save(
@@ -86,6 +100,7 @@ def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int =
     out.parent.mkdir(parents=True, exist_ok=True)
     model = model.eval()
     dummy = torch.zeros(1, 3, meta.height, meta.width)
+    _check_classes(model, meta)
     with torch.inference_mode(), warnings.catch_warnings():
         # sizes are fixed at export by design (the runtime resizes to the model's input)
         warnings.simplefilter("ignore", torch.jit.TracerWarning)

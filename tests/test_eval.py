@@ -141,7 +141,9 @@ def test_evaluate_with_a_perfect_method_and_a_depth_method(ideal_frame) -> None:
 def test_the_study_writes_its_report(tmp_path: Path) -> None:
     from assist.eval.study import run_study
 
-    report = run_study([Oracle()], tmp_path / "study", frames=6, every=3, size=(96, 72), progress=False)
+    report = run_study(
+        [Oracle()], tmp_path / "study", frames=6, every=3, size=(96, 72), progress=False
+    )
     text = report.read_text()
     assert "| oracle | tPA | 100.0% | 100.0% | 100.0% | 100.0% | 0.0% |" in text
     assert "3D-RANSAC-F" in text and "FreeSpaceParse" in text and "Finding:" in text

@@ -10,6 +10,8 @@ from devices.labels import load_label_set
 
 LABELS = load_label_set("assist")
 
+N = len(load_label_set().classes)
+
 
 def realistic_bn(model: torch.nn.Module, seed: int = 0) -> torch.nn.Module:
     """Non-trivial BatchNorm statistics, so export must fold them correctly."""
@@ -24,15 +26,15 @@ def realistic_bn(model: torch.nn.Module, seed: int = 0) -> torch.nn.Module:
 
 @pytest.mark.parametrize("name", model_names())
 def test_output_matches_odd_input_sizes(name: str) -> None:
-    model = create_model(name, 12).eval()
+    model = create_model(name, N).eval()
     with torch.inference_mode():
-        assert model(torch.randn(1, 3, 190, 250)).shape == (1, 12, 190, 250)
-        assert model(torch.randn(2, 3, 97, 131)).shape == (2, 12, 97, 131)
+        assert model(torch.randn(1, 3, 190, 250)).shape == (1, N, 190, 250)
+        assert model(torch.randn(2, 3, 97, 131)).shape == (2, N, 97, 131)
 
 
 @pytest.mark.parametrize("name", model_names())
 def test_onnxruntime_matches_torch(name: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    model = realistic_bn(create_model(name, 12))
+    model = realistic_bn(create_model(name, N))
     meta = ModelMeta(model=name, label_set=LABELS, width=125, height=95)
     seg = Segmenter(export_onnx(model, meta, tmp_path / "m.onnx"))
     x = np.random.default_rng(1).standard_normal((1, 3, 95, 125)).astype(np.float32)
@@ -43,7 +45,7 @@ def test_onnxruntime_matches_torch(name: str, tmp_path) -> None:  # type: ignore
 
 def test_registry_and_sizes_match_the_paper() -> None:
     with pytest.raises(ValueError, match="unknown model 'erfnet'; valid names: erfpsp-seq"):
-        create_model("erfnet", 12)
+        create_model("erfnet", N)
     seq = create_model("erfpsp-seq", 28)
     assert count_params(seq) == pytest.approx(2.49e6, rel=0.01)
     assert count_macs(seq, 320, 240) == pytest.approx(3.9e9, rel=0.02)
@@ -52,7 +54,7 @@ def test_registry_and_sizes_match_the_paper() -> None:
 
 
 def test_roles_come_from_the_onnx_metadata(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    model = create_model("enet", 12).eval()
+    model = create_model("enet", N).eval()
     path = export_onnx(
         model, ModelMeta(model="enet", label_set=LABELS, width=64, height=48), tmp_path / "m.onnx"
     )
@@ -96,7 +98,7 @@ def test_bad_model_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_checkpoint_round_trip_is_weights_only(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    model = realistic_bn(create_model("erfpsp-hier3x3", 12))
+    model = realistic_bn(create_model("erfpsp-hier3x3", N))
     meta = ModelMeta(model="erfpsp-hier3x3", label_set=LABELS, width=160, height=120)
     save_checkpoint(tmp_path / "c.pt", model, meta, epoch=3)
     ck = load_checkpoint(tmp_path / "c.pt")
@@ -113,7 +115,7 @@ def test_checkpoint_round_trip_is_weights_only(tmp_path) -> None:  # type: ignor
 
 
 def test_int8_keeps_metadata_and_tracks_fp32(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    model = realistic_bn(create_model("erfpsp-seq", 12))
+    model = realistic_bn(create_model("erfpsp-seq", N))
     meta = ModelMeta(model="erfpsp-seq", label_set=LABELS, width=96, height=72)
     fp32 = Segmenter(export_onnx(model, meta, tmp_path / "m.onnx"))
     rng = np.random.default_rng(0)

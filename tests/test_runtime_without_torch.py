@@ -22,9 +22,11 @@ NO_TORCH = textwrap.dedent("""
     print("ok", seg.meta.model)
 """)
 
+N = len(load_label_set().classes)
+
 
 def test_runtime_imports_and_runs_without_torch(tmp_path: Path) -> None:
-    model = create_model("enet", 12).eval()
+    model = create_model("enet", N).eval()
     with torch.inference_mode():
         path = export_onnx(
             model,

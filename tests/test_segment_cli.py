@@ -11,13 +11,15 @@ from assist.models import create_model
 from assist.runtime import ModelMeta
 from devices.labels import load_label_set
 
+N = len(load_label_set().classes)
+
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("ckpt") / "enet.pt"
     save_checkpoint(
         path,
-        create_model("enet", 12),
+        create_model("enet", N),
         ModelMeta(model="enet", label_set=load_label_set(), width=96, height=72),
     )
     return path
@@ -47,7 +49,7 @@ def test_export_then_segment_a_folder(tmp_path: Path, checkpoint: Path, capsys) 
         == 0
     )
     a = cv2.imread(str(tmp_path / "out" / "a.png"), cv2.IMREAD_UNCHANGED)
-    assert a.shape == (90, 130) and a.dtype == np.uint8 and a.max() < 12
+    assert a.shape == (90, 130) and a.dtype == np.uint8 and a.max() < N
     assert cv2.imread(str(tmp_path / "out" / "b.png"), cv2.IMREAD_UNCHANGED).shape == (50, 70)
     assert (tmp_path / "out" / "a_overlay.jpg").exists()
     classes = json.loads((tmp_path / "out" / "classes.json").read_text())

@@ -134,7 +134,9 @@ class FreeSpaceParams:
     seed: int = 0
 
 
-def free_space(depth: np.ndarray, params: FreeSpaceParams | None = None, fy: float | None = None) -> np.ndarray:
+def free_space(
+    depth: np.ndarray, params: FreeSpaceParams | None = None, fy: float | None = None
+) -> np.ndarray:
     """Free-space parsing per column; bool HxW traversable mask.
 
     A ground hypothesis must look like ground seen from above: inverse depth rising towards the
