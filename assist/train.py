@@ -266,7 +266,7 @@ def train(
     sampler = (
         DistributedSampler(data, num_replicas=world, rank=rank, shuffle=True, seed=cfg.seed)
         if world > 1
-        else RandomSampler(data)
+        else SequentialSampler(data)  # the Mixture already draws a fresh, seeded order each epoch
     )
     loader = DataLoader(
         data, batch_size=cfg.batch_size, sampler=sampler, num_workers=cfg.workers, drop_last=True
