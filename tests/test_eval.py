@@ -151,3 +151,31 @@ def test_the_study_writes_its_report(tmp_path: Path) -> None:
     data = json.loads((tmp_path / "study" / "results.json").read_text())
     assert set(data["results"]) == {"oracle", "3D-RANSAC-F", "FreeSpaceParse"}
     assert data["robustness"]["oracle"][0]["perturbation"] == "none"
+
+
+def test_eval_command_runs_depth_baselines_on_a_walk(
+    tmp_path: Path, small_walk: Path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    from app.cli import main
+
+    out = tmp_path / "m.json"
+    assert (
+        main(
+            [
+                "eval",
+                "--method",
+                "ransac",
+                "freespace",
+                "--data",
+                f"walks:{small_walk}",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "3D-RANSAC-F on walks:" in text and "FreeSpaceParse on walks:" in text
+    data = json.loads(out.read_text())
+    assert all(0.0 <= v["tPA"] <= 1.0 for v in data.values())
+    assert main(["eval", "--method", "ransac"]) == 2  # no --data: a one-line error
