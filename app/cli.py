@@ -133,15 +133,100 @@ def cmd_walk_export(args: argparse.Namespace) -> int:
 
 def cmd_walk_import(args: argparse.Namespace) -> int:
     from devices.rosbag import import_mcap
-    from devices.walk import format_summary
+    from devices.walk import CameraInfo, Walk, format_summary
 
     src = Path(args.file)
-    if not (src.suffix == ".mcap" or (src.is_dir() and (src / "metadata.yaml").exists())):
+    if not src.exists():
+        raise WalkError(f"{src}: no such file")
+    if src.suffix in (".db3", ".bag"):
+        from app.record import record
+        from devices.camera import create_camera
+        from devices.profiles import load_profile
+
+        cam = create_camera("d435", playback=src)
+        with cam:
+            info = CameraInfo(
+                profile="d435",
+                model=str(getattr(cam, "model", "")),
+                serial=getattr(cam, "device_serial", None),
+            )
+            stats = record(
+                cam,
+                Path(args.out),
+                info,
+                fps=load_profile("d435").fps,
+                provenance={"tool": "assist walk import", "imported_from": str(src)},
+                progress=not args.quiet,
+            )
+        print(f"imported {stats.frames} frames from {src}")
+        walk = Walk.open(args.out)
+    elif src.suffix == ".mcap" or (src.is_dir() and (src / "metadata.yaml").exists()):
+        walk = import_mcap(src, args.out, progress=not args.quiet)
+    else:
         raise WalkError(
-            f"{src}: cannot import this kind of file; supported: .mcap or a rosbag2 folder"
+            f"{src}: cannot import this kind of file; supported: .mcap, a rosbag2 folder, RealSense .db3 or .bag"
         )
-    walk = import_mcap(src, args.out, progress=not args.quiet)
     print(format_summary(walk.summary()), end="")
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    import datetime
+
+    from app.record import record
+    from devices.camera import create_camera
+    from devices.replay import ReplayCamera
+    from devices.walk import CameraInfo
+
+    options: dict[str, object]
+    if args.camera == "replay":
+        if not args.walk:
+            raise CameraError("--camera replay needs --walk DIR (a walk folder or .mcap)")
+        options = {"walk": args.walk, "realtime": not args.fast}
+    elif args.camera == "synthetic":
+        options = {
+            "profile": args.profile or "d435",
+            "seed": args.seed,
+            "frames": args.frames,
+            "realtime": not args.fast,
+        }
+    else:
+        options = {"serial": args.serial, "playback": args.playback, "profile": args.profile}
+    cam = create_camera(args.camera, **{k: v for k, v in options.items() if v is not None})
+    with cam:
+        labels = None
+        if isinstance(cam, ReplayCamera):
+            assert cam.source is not None
+            meta = cam.source.meta
+            name, model, fps, labels = meta.camera.profile, meta.camera.model, meta.fps, meta.labels
+        else:
+            profile = getattr(cam, "profile")  # noqa: B009 - every live and synthetic backend has one
+            name, model, fps = profile.name, profile.model, profile.fps
+            labels = "assist" if args.camera == "synthetic" else None
+        info = CameraInfo(
+            profile=name, model=model, serial=getattr(cam, "device_serial", None) or args.serial
+        )
+        prov = {
+            "tool": "assist record",
+            "camera": args.camera,
+            "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(
+                timespec="seconds"
+            ),
+        }
+        stats = record(
+            cam,
+            Path(args.out),
+            info,
+            fps,
+            frames=args.frames,
+            seconds=args.seconds,
+            labels=labels,
+            provenance=prov,
+            progress=not args.quiet,
+        )
+    print(
+        f"recorded {stats.frames} frames in {stats.seconds:.1f} s to {args.out}; dropped {stats.dropped}"
+    )
     return 0
 
 
@@ -384,12 +469,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_walk_export)
     p = wsub.add_parser(
-        "import", help="convert a recording (.mcap / rosbag2 folder) into a walk folder"
+        "import",
+        help="convert a recording (.mcap, rosbag2 folder, RealSense .db3/.bag) into a walk folder",
     )
     p.add_argument("file", help="recording to convert")
     p.add_argument("--out", required=True, help="walk folder to create")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_walk_import)
+
+    p = sub.add_parser(
+        "record", help="record a camera into a walk folder (background writer, crash-safe)"
+    )
+    p.add_argument("--camera", required=True, help="camera backend (assist cameras)")
+    p.add_argument("--out", required=True, help="walk folder to create")
+    p.add_argument("--walk", help="replay: the walk folder or .mcap to play")
+    p.add_argument("--profile", help="camera profile (synthetic, d435)")
+    p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
+    p.add_argument("--serial", help="live cameras: serial number of the device to open")
+    p.add_argument("--playback", help="d435: a .db3/.bag recording instead of a live camera")
+    p.add_argument("--frames", type=int, help="stop after this many frames")
+    p.add_argument("--seconds", type=float, help="stop after this many seconds")
+    p.add_argument(
+        "--fast",
+        action="store_true",
+        help="replay/synthetic: as fast as possible, not in real time",
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_record)
 
     p = sub.add_parser(
         "train", help="train a model with a recipe (config/train/*.yaml); torchrun-ready"

@@ -126,6 +126,12 @@ REGISTRY: dict[str, Backend] = {
     "synthetic": Backend(
         "devices.synthetic.camera", "SyntheticCamera", "procedural street walks with ground truth"
     ),
+    "d435": Backend(
+        "devices.realsense",
+        "RealSenseCamera",
+        "Intel RealSense D435, live or --playback FILE.db3/.bag",
+        sdk="pyrealsense2",
+    ),
 }
 
 

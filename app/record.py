@@ -1,0 +1,96 @@
+"""Recording a camera into a walk folder: capture never waits for the disk.
+
+The capture loop hands frames to a writer thread through a queue; the writer (WalkWriter) is
+crash-safe, so a recorder killed mid-walk leaves every written frame readable. A full queue
+(the disk cannot keep up) drops the frame and counts it; the count is reported.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from devices.camera import Camera, EndOfStream
+from devices.frame import Frame
+from devices.walk import CameraInfo, WalkWriter
+
+
+@dataclass
+class RecordStats:
+    frames: int = 0
+    dropped: int = 0
+    seconds: float = 0.0
+
+
+def record(
+    camera: Camera,
+    out: Path,
+    camera_info: CameraInfo,
+    fps: float,
+    frames: int | None = None,
+    seconds: float | None = None,
+    labels: str | None = None,
+    provenance: dict[str, object] | None = None,
+    queue_frames: int = 90,
+    progress: bool = True,
+) -> RecordStats:
+    """Record from an open camera until `frames`, `seconds`, the end of the source or Ctrl-C."""
+    q: queue.Queue[Frame | None] = queue.Queue(maxsize=queue_frames)
+    stats = RecordStats()
+    errors: list[BaseException] = []
+    first = camera.read()
+
+    def writer_loop() -> None:
+        try:
+            with WalkWriter(
+                out,
+                intrinsics=first.intrinsics,
+                fps=fps,
+                camera=camera_info,
+                labels=labels,
+                provenance=provenance or {},
+            ) as writer:
+                while True:
+                    item = q.get()
+                    if item is None:
+                        return
+                    writer.write(item)
+        except BaseException as exc:  # reported by the capture loop
+            errors.append(exc)
+
+    thread = threading.Thread(target=writer_loop, name="walk-writer", daemon=True)
+    thread.start()
+    t0 = time.monotonic()
+    bar = tqdm(total=frames, desc=f"record {out.name}", unit="frame", disable=not progress)
+    frame: Frame | None = first
+    try:
+        while frame is not None and not errors:
+            try:
+                q.put_nowait(frame)
+                stats.frames += 1
+            except queue.Full:
+                stats.dropped += 1
+            bar.update(1)
+            if (frames is not None and stats.frames + stats.dropped >= frames) or (
+                seconds is not None and time.monotonic() - t0 >= seconds
+            ):
+                break
+            try:
+                frame = camera.read()
+            except EndOfStream:
+                frame = None
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bar.close()
+        q.put(None)
+        thread.join()
+        stats.seconds = time.monotonic() - t0
+    if errors:
+        raise errors[0]
+    return stats

@@ -1,0 +1,119 @@
+"""The d435 backend against real librealsense recordings made with rs.software_device + rs.recorder."""
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rs = pytest.importorskip(
+    "pyrealsense2", reason="pyrealsense2 is not installed (pip install 'assist[realsense]')"
+)
+
+from app.cli import main  # noqa: E402
+from devices.camera import create_camera  # noqa: E402
+from devices.walk import Walk  # noqa: E402
+
+W, H = 64, 48
+
+
+def make_recording(path: Path, frames: int = 6) -> list[np.ndarray]:
+    """A rosbag2 .db3 written by librealsense's own recorder from a software device."""
+    dev = rs.software_device()
+    depth_s, color_s = dev.add_sensor("Depth"), dev.add_sensor("Color")
+    intr = rs.intrinsics()
+    intr.width, intr.height, intr.fx, intr.fy, intr.ppx, intr.ppy = W, H, 50.0, 51.0, 31.5, 23.5
+    intr.model, intr.coeffs = rs.distortion.none, [0.0] * 5
+
+    def stream(kind, uid, bpp, fmt):  # type: ignore[no-untyped-def]
+        vs = rs.video_stream()
+        vs.type, vs.index, vs.uid, vs.width, vs.height, vs.fps, vs.bpp, vs.fmt, vs.intrinsics = (
+            kind,
+            0,
+            uid,
+            W,
+            H,
+            30,
+            bpp,
+            fmt,
+            intr,
+        )
+        return vs
+
+    dprof = depth_s.add_video_stream(stream(rs.stream.depth, 0, 2, rs.format.z16))
+    cprof = color_s.add_video_stream(stream(rs.stream.color, 1, 3, rs.format.rgb8))
+    depth_s.add_read_only_option(rs.option.depth_units, 0.001)
+    rec = rs.recorder(str(path), dev)
+    q = rs.frame_queue(16)
+    depth_s.open(dprof)
+    color_s.open(cprof)
+    depth_s.start(q)
+    color_s.start(q)
+    written = []
+    for i in range(frames):
+        d = (1000 + 10 * np.arange(W * H, dtype=np.uint16).reshape(H, W) % 3000 + i).astype(
+            np.uint16
+        )
+        d[0, 0] = 0  # an invalid pixel
+        written.append(d)
+        for sensor, prof, data, bpp in (
+            (depth_s, dprof, d, 2),
+            (color_s, cprof, np.full((H, W, 3), 20 * i, np.uint8), 3),
+        ):
+            f = rs.software_video_frame()
+            f.pixels, f.stride, f.bpp = data.tobytes(), W * bpp, bpp
+            f.timestamp, f.domain, f.frame_number = i * 33.3, rs.timestamp_domain.hardware_clock, i
+            f.profile = prof.as_video_stream_profile()
+            sensor.on_video_frame(f)
+        time.sleep(0.03)
+    for s in (depth_s, color_s):
+        s.stop()
+        s.close()
+    del rec
+    return written
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[np.ndarray]]:
+    path = tmp_path_factory.mktemp("rs") / "walk.db3"
+    return path, make_recording(path)
+
+
+def test_playback_through_the_d435_backend(recording) -> None:  # type: ignore[no-untyped-def]
+    path, written = recording
+    with create_camera("d435", playback=path) as cam:
+        frames = list(cam)
+        assert cam.depth_scale == pytest.approx(0.001)  # type: ignore[attr-defined]
+    # librealsense playback may deliver 9 of 10 frames: never assert exact counts
+    assert len(frames) >= len(written) - 2
+    f = frames[-1]
+    assert (f.intrinsics.width, f.intrinsics.height) == (W, H)
+    assert (f.intrinsics.fx, f.intrinsics.fy, f.intrinsics.cx, f.intrinsics.cy) == pytest.approx(
+        (50.0, 51.0, 31.5, 23.5)
+    )
+    k = f.meta["frame_number"]
+    expected = written[k].astype(np.float32) * 0.001
+    assert np.isnan(f.depth[0, 0])
+    assert np.allclose(f.depth[1:], expected[1:], atol=1e-6)
+    assert f.color[0, 0].tolist() == [20 * k] * 3
+
+
+def test_walk_import_converts_a_db3(recording, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    path, written = recording
+    assert main(["walk", "import", str(path), "--out", str(tmp_path / "w"), "-q"]) == 0
+    walk = Walk.open(tmp_path / "w")
+    assert len(walk) >= len(written) - 2 and walk.meta.camera.profile == "d435"
+    f = walk.frame(0)
+    # playback may skip the first frame; recorded frame k carries a +k mm offset
+    k = round(float(np.nanmedian(f.depth - written[0].astype(np.float32) * 0.001)) * 1000)
+    assert 0 <= k < len(written)
+    assert (
+        np.nanmax(np.abs(f.depth[1:] - written[k][1:].astype(np.float32) * 0.001)) <= 0.0005 + 1e-6
+    )
+
+
+def test_missing_recording_is_a_clear_error(tmp_path: Path) -> None:
+    from devices.camera import CameraError
+
+    with pytest.raises(CameraError, match="no such recording"):
+        create_camera("d435", playback=tmp_path / "none.db3").open()
