@@ -126,6 +126,15 @@ REGISTRY: dict[str, Backend] = {
     "synthetic": Backend(
         "devices.synthetic.camera", "SyntheticCamera", "procedural street walks with ground truth"
     ),
+    "zedmini": Backend(
+        "devices.zed",
+        "ZedCamera",
+        "Stereolabs ZED Mini, live or --playback FILE.svo/.svo2",
+        sdk="pyzed.sl",
+    ),
+    "zed": Backend(
+        "devices.zed", "PrgbdCamera", "ZED-based pRGB-D sensor (profile prgbd)", sdk="pyzed.sl"
+    ),
     "d435": Backend(
         "devices.realsense",
         "RealSenseCamera",
