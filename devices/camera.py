@@ -135,6 +135,11 @@ REGISTRY: dict[str, Backend] = {
     "zed": Backend(
         "devices.zed", "PrgbdCamera", "ZED-based pRGB-D sensor (profile prgbd)", sdk="pyzed.sl"
     ),
+    "glasses": Backend(
+        "devices.uvc",
+        "GlassesCamera",
+        "smart glasses: UVC colour via OpenCV, depth paired or RGB-only",
+    ),
     "d435": Backend(
         "devices.realsense",
         "RealSenseCamera",
