@@ -138,23 +138,24 @@ def cmd_walk_import(args: argparse.Namespace) -> int:
     src = Path(args.file)
     if not src.exists():
         raise WalkError(f"{src}: no such file")
-    if src.suffix in (".db3", ".bag"):
+    backends = {".db3": "d435", ".bag": "d435", ".svo": "zedmini", ".svo2": "zedmini"}
+    if src.suffix in backends:
         from app.record import record
         from devices.camera import create_camera
-        from devices.profiles import load_profile
 
-        cam = create_camera("d435", playback=src)
+        cam = create_camera(backends[src.suffix], playback=src)
         with cam:
+            profile = getattr(cam, "profile")  # noqa: B009 - the live backends all carry one
             info = CameraInfo(
-                profile="d435",
-                model=str(getattr(cam, "model", "")),
+                profile=profile.name,
+                model=str(getattr(cam, "model", profile.model)),
                 serial=getattr(cam, "device_serial", None),
             )
             stats = record(
                 cam,
                 Path(args.out),
                 info,
-                fps=load_profile("d435").fps,
+                fps=profile.fps,
                 provenance={"tool": "assist walk import", "imported_from": str(src)},
                 progress=not args.quiet,
             )
@@ -190,6 +191,8 @@ def cmd_record(args: argparse.Namespace) -> int:
             "frames": args.frames,
             "realtime": not args.fast,
         }
+    elif args.camera == "glasses":
+        options = {"device": args.device, "profile": args.profile}
     else:
         options = {"serial": args.serial, "playback": args.playback, "profile": args.profile}
     cam = create_camera(args.camera, **{k: v for k, v in options.items() if v is not None})
@@ -486,7 +489,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", help="camera profile (synthetic, d435)")
     p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
     p.add_argument("--serial", help="live cameras: serial number of the device to open")
-    p.add_argument("--playback", help="d435: a .db3/.bag recording instead of a live camera")
+    p.add_argument(
+        "--playback",
+        help="d435/zedmini/zed/oakd: a recording (.db3/.bag, .svo, OAK folder) instead of a live camera",
+    )
+    p.add_argument(
+        "--device", default="0", help="glasses: UVC device index or path, or a video file [0]"
+    )
     p.add_argument("--frames", type=int, help="stop after this many frames")
     p.add_argument("--seconds", type=float, help="stop after this many seconds")
     p.add_argument(

@@ -140,6 +140,12 @@ REGISTRY: dict[str, Backend] = {
         "GlassesCamera",
         "smart glasses: UVC colour via OpenCV, depth paired or RGB-only",
     ),
+    "oakd": Backend(
+        "devices.oak",
+        "OakCamera",
+        "Luxonis OAK-D (depthai 3), live or --playback FOLDER",
+        sdk="depthai",
+    ),
     "d435": Backend(
         "devices.realsense",
         "RealSenseCamera",
