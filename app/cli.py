@@ -158,6 +158,7 @@ def cmd_walk_import(args: argparse.Namespace) -> int:
                 fps=profile.fps,
                 provenance={"tool": "assist walk import", "imported_from": str(src)},
                 progress=not args.quiet,
+                drop_when_full=False,
             )
         print(f"imported {stats.frames} frames from {src}")
         walk = Walk.open(args.out)
@@ -226,6 +227,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             labels=labels,
             provenance=prov,
             progress=not args.quiet,
+            drop_when_full=not args.fast,
         )
     print(
         f"recorded {stats.frames} frames in {stats.seconds:.1f} s to {args.out}; dropped {stats.dropped}"

@@ -1,8 +1,8 @@
 """Recording a camera into a walk folder: capture never waits for the disk.
 
 The capture loop hands frames to a writer thread through a queue; the writer (WalkWriter) is
-crash-safe, so a recorder killed mid-walk leaves every written frame readable. A full queue
-(the disk cannot keep up) drops the frame and counts it; the count is reported.
+crash-safe, so a recorder killed mid-walk leaves every written frame readable. For a live source
+a full queue (the disk cannot keep up) drops the frame and counts it; the count is reported.
 """
 
 from __future__ import annotations
@@ -38,8 +38,13 @@ def record(
     provenance: dict[str, object] | None = None,
     queue_frames: int = 90,
     progress: bool = True,
+    drop_when_full: bool = True,
 ) -> RecordStats:
-    """Record from an open camera until `frames`, `seconds`, the end of the source or Ctrl-C."""
+    """Record from an open camera until `frames`, `seconds`, the end of the source or Ctrl-C.
+
+    drop_when_full: a live source cannot wait, so a full queue drops (and counts) the frame; a
+    file or synthetic source read as fast as possible waits for the writer instead.
+    """
     q: queue.Queue[Frame | None] = queue.Queue(maxsize=queue_frames)
     stats = RecordStats()
     errors: list[BaseException] = []
@@ -71,7 +76,10 @@ def record(
     try:
         while frame is not None and not errors:
             try:
-                q.put_nowait(frame)
+                if drop_when_full:
+                    q.put_nowait(frame)
+                else:
+                    q.put(frame)
                 stats.frames += 1
             except queue.Full:
                 stats.dropped += 1
