@@ -358,6 +358,18 @@ def cmd_eval(args: argparse.Namespace) -> int:
                     f"{k} {v}" for k, v in s["iou"].items() if v is not None
                 )
             print(line)
+    if args.suite == "data" and len(args.data) > 1:
+        from assist.eval.metrics import mv_cv
+
+        for m in methods:
+            vals = [
+                float(v["tPA"])
+                for k, v in report.items()
+                if k.startswith(f"{m.name} on ") and isinstance(v, dict) and v["tPA"] is not None
+            ]
+            mv, cv = mv_cv(vals)
+            report[f"{m.name} tPA across sources"] = {"MV": mv, "CV": cv}
+            print(f"{m.name}: tPA across {len(vals)} sources MV {mv:.4f}, CV {cv:.4f}")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=1))
         print(f"wrote {args.json}")

@@ -11,9 +11,12 @@ import importlib.util
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from devices.frame import Frame
+
+if TYPE_CHECKING:
+    from devices.profiles import CameraProfile
 
 
 class CameraError(RuntimeError):
@@ -67,6 +70,19 @@ SDKS: dict[str, Sdk] = {
         "never `pip install pyzed`, an unrelated package that breaks `import pyzed.sl`",
     ),
 }
+
+
+def resolve_profile(profile: str | CameraProfile) -> CameraProfile:
+    """A CameraProfile, or one loaded by name or path; config errors become CameraErrors."""
+    from devices.profiles import CameraProfile, load_profile
+    from devices.schema import ConfigError
+
+    if isinstance(profile, CameraProfile):
+        return profile
+    try:
+        return load_profile(profile)
+    except ConfigError as exc:
+        raise CameraError(str(exc)) from None
 
 
 class Camera(ABC):

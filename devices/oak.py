@@ -17,10 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from devices.camera import SDKS, Camera, CameraError, DeviceInfo, EndOfStream
+from devices.camera import SDKS, Camera, CameraError, DeviceInfo, EndOfStream, resolve_profile
 from devices.frame import Frame, Intrinsics
-from devices.profiles import CameraProfile, load_profile
-from devices.schema import ConfigError
+from devices.profiles import CameraProfile
 
 
 def intrinsics_from_calibration(dai: Any, calib: Any, width: int, height: int) -> Intrinsics:
@@ -41,10 +40,7 @@ class OakCamera(Camera):
         playback: Path | str | None = None,
         timeout_s: float = 2.0,
     ) -> None:
-        try:
-            self.profile = profile if isinstance(profile, CameraProfile) else load_profile(profile)
-        except ConfigError as exc:
-            raise CameraError(str(exc)) from None
+        self.profile = resolve_profile(profile)
         self.serial = serial
         self.playback = Path(playback) if playback else None
         self.timeout_s = timeout_s

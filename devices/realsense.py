@@ -16,10 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from devices.camera import SDKS, Camera, CameraError, DeviceInfo, EndOfStream
+from devices.camera import SDKS, Camera, CameraError, DeviceInfo, EndOfStream, resolve_profile
 from devices.frame import Frame, Intrinsics
-from devices.profiles import CameraProfile, load_profile
-from devices.schema import ConfigError
+from devices.profiles import CameraProfile
 
 
 @dataclass
@@ -50,10 +49,7 @@ class RealSenseCamera(Camera):
         realtime: bool = False,
         timeout_ms: int = 1000,
     ) -> None:
-        try:
-            self.profile = profile if isinstance(profile, CameraProfile) else load_profile(profile)
-        except ConfigError as exc:
-            raise CameraError(str(exc)) from None
+        self.profile = resolve_profile(profile)
         self.serial = serial
         self.playback = Path(playback) if playback else None
         self.filters = (

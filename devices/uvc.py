@@ -21,10 +21,9 @@ import cv2
 import numpy as np
 import yaml
 
-from devices.camera import Camera, CameraError, DeviceInfo, EndOfStream
+from devices.camera import Camera, CameraError, DeviceInfo, EndOfStream, resolve_profile
 from devices.frame import Frame, Imu, Intrinsics
-from devices.profiles import CameraProfile, load_profile
-from devices.schema import ConfigError
+from devices.profiles import CameraProfile
 
 RGB_ONLY = "rgb-only: no depth source; plan from segmentation and the ground plane from the mounting height"
 
@@ -42,10 +41,7 @@ class GlassesCamera(Camera):
         calibration: Path | str | None = None,
         timeout_s: float = 1.0,
     ) -> None:
-        try:
-            self.profile = profile if isinstance(profile, CameraProfile) else load_profile(profile)
-        except ConfigError as exc:
-            raise CameraError(str(exc)) from None
+        self.profile = resolve_profile(profile)
         self.device = device
         self.depth_source = depth
         self.calibration = Path(calibration) if calibration else None

@@ -13,10 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from devices.camera import SDKS, Camera, CameraError, DeviceInfo, EndOfStream
+from devices.camera import SDKS, Camera, CameraError, DeviceInfo, EndOfStream, resolve_profile
 from devices.frame import Frame, Intrinsics
-from devices.profiles import CameraProfile, load_profile
-from devices.schema import ConfigError
+from devices.profiles import CameraProfile
 
 
 class ZedCamera(Camera):
@@ -33,11 +32,7 @@ class ZedCamera(Camera):
         resolution: str = "VGA",
         realtime: bool = False,
     ) -> None:
-        try:
-            p = profile or self.default_profile
-            self.profile = p if isinstance(p, CameraProfile) else load_profile(p)
-        except ConfigError as exc:
-            raise CameraError(str(exc)) from None
+        self.profile = resolve_profile(profile or self.default_profile)
         if resolution not in ("VGA", "HD720"):
             raise CameraError(f"ZED resolution '{resolution}': expected VGA or HD720")
         self.serial = serial

@@ -11,6 +11,22 @@ from devices.walk import CameraInfo, WalkWriter
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 
+#: The classes the product's label set must cover (the issue's list).
+PRODUCT_CLASSES = (
+    "road",
+    "sidewalk",
+    "curb",
+    "crosswalk",
+    "terrain",
+    "building",
+    "vegetation",
+    "pole",
+    "vehicle",
+    "person",
+    "sky",
+    "obstacle",
+)
+
 
 def write_synthetic_walk(
     path: Path,

@@ -6,6 +6,7 @@ from config import CONFIG_DIR
 from devices.labels import load_label_set
 from devices.profiles import CameraProfile, load_profile, profile_names
 from devices.schema import ConfigError, load_yaml
+from tests.conftest import PRODUCT_CLASSES
 
 # The paper's Table 1: hfov, vfov, resolution, min depth (m), max depth (m), baseline (m).
 TABLE_1 = {
@@ -74,20 +75,7 @@ def test_unknown_profile_lists_the_shipped_ones() -> None:
 
 def test_label_set_has_the_product_classes_and_roles() -> None:
     labels = load_label_set("assist")
-    for name in (
-        "road",
-        "sidewalk",
-        "curb",
-        "crosswalk",
-        "terrain",
-        "building",
-        "vegetation",
-        "pole",
-        "vehicle",
-        "person",
-        "sky",
-        "obstacle",
-    ):
+    for name in PRODUCT_CLASSES:
         labels.id_of(name)
     assert set(labels.role_ids("traversable")) == {
         labels.id_of(n) for n in ("road", "sidewalk", "crosswalk")

@@ -6,6 +6,7 @@ from devices.labels import load_label_set
 from devices.profiles import load_profile
 from devices.synthetic.camera import SyntheticCamera
 from devices.synthetic.world import build_world
+from tests.conftest import PRODUCT_CLASSES
 
 L = load_label_set("assist")
 
@@ -70,19 +71,8 @@ def test_world_has_the_street_elements_and_route_hazards() -> None:
     labels = {p.label for p in world.polys}
     assert {
         L.id_of(n)
-        for n in (
-            "road",
-            "sidewalk",
-            "curb",
-            "crosswalk",
-            "terrain",
-            "building",
-            "vegetation",
-            "pole",
-            "vehicle",
-            "person",
-            "obstacle",
-        )
+        for n in PRODUCT_CLASSES
+        if n != "sky"  # sky is where no polygon is
     } <= labels
     assert 0.10 <= world.params.curb_h <= 0.20
     assert len(world.intersections) >= 4

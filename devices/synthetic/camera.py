@@ -7,10 +7,9 @@ import time
 import cv2
 import numpy as np
 
-from devices.camera import Camera, CameraError, EndOfStream
+from devices.camera import Camera, CameraError, EndOfStream, resolve_profile
 from devices.frame import Frame, Imu, Intrinsics
-from devices.profiles import CameraProfile, load_profile
-from devices.schema import ConfigError
+from devices.profiles import CameraProfile
 from devices.synthetic.render import Renderer
 from devices.synthetic.route import Route, WalkerMotion, build_route, camera_pose, walker_motion
 from devices.synthetic.sensor import DepthModel, ImagingModel
@@ -39,10 +38,7 @@ class SyntheticCamera(Camera):
         steady: bool = False,
         realtime: bool = False,
     ) -> None:
-        try:
-            self.profile = profile if isinstance(profile, CameraProfile) else load_profile(profile)
-        except ConfigError as exc:
-            raise CameraError(str(exc)) from None
+        self.profile = resolve_profile(profile)
         self.seed = seed
         self.frames = frames
         self.fps = fps or self.profile.fps
