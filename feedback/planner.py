@@ -1,0 +1,307 @@
+"""The planner: from depth and role masks to a walkable direction and the hazards ahead.
+
+Pure functions plus a small temporal filter; no I/O. Steps:
+1. Ground plane: RANSAC on the back-projected traversable pixels nearest the walker (within
+   3 m; gravity constrains the normal when the IMU gives it); without a fit the scene is marked
+   "no ground" rather than guessed.
+2. A top-down grid in ground coordinates (x right, f forward along the ground, metres) of what
+   the camera sees: free cells (traversable ground), occupied cells (points 0.15 to 2.0 m above
+   the ground: obstacles) and per-cell ground height (for steps).
+3. Polar free space: per bearing over the field (e.g. +-45 deg), the distance to the first
+   occupied, unseen or curb cell. The best bearing trades free distance against turning, road
+   against sidewalk, and crossing curbs.
+4. Hazards: curbs from the curb class, and height steps of 8 cm or more (up or down) between
+   neighbouring cells along the walking direction, as drop-offs or steps; obstacles in the body
+   corridor with their nearest distance and bearing.
+5. `Tracker` smooths the bearing with hysteresis so guidance does not jitter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from assist.eval.depth import Plane, RansacParams, ransac_plane
+from devices.frame import Intrinsics
+from devices.schema import spec
+
+
+@dataclass(kw_only=True)
+class PlannerConfig:
+    # Half field of the polar free-space histogram, degrees either side of straight ahead.
+    field_deg: float = spec(default=45.0, range=(5.0, 90.0), unit="deg")
+    # Bearing bin width.
+    bin_deg: float = spec(default=5.0, range=(1.0, 15.0), unit="deg")
+    # Top-down grid cell size.
+    cell_m: float = spec(default=0.1, range=(0.02, 0.5), unit="m")
+    # Farthest distance considered.
+    max_range_m: float = spec(default=8.0, range=(1.0, 30.0), unit="m")
+    # Half of the walking corridor (body half-width plus margin).
+    corridor_half_m: float = spec(default=0.4, range=(0.1, 1.5), unit="m")
+    # Points this high above the ground (and below head height) are obstacles; lower rises
+    # (curbs, steps) are found as height steps instead.
+    obstacle_min_m: float = spec(default=0.25, range=(0.03, 1.0), unit="m")
+    obstacle_max_m: float = spec(default=2.0, range=(1.0, 3.0), unit="m")
+    # A height step at least this big is a curb / drop-off.
+    step_m: float = spec(default=0.08, range=(0.02, 0.5), unit="m")
+    # Cost per degree of turning, in metres of free distance.
+    turn_cost_m_per_deg: float = spec(default=0.03, range=(0.0, 1.0), unit="m/deg")
+    # Distances beyond this count no more towards the best bearing.
+    enough_m: float = spec(default=5.0, range=(0.5, 30.0), unit="m")
+    # Bearings with less free distance than this are blocked ("no safe path" when all are).
+    stop_m: float = spec(default=1.0, range=(0.2, 5.0), unit="m")
+
+
+@dataclass
+class Hazard:
+    kind: str  # "curb", "dropoff", "step" or "obstacle"
+    distance_m: float
+    bearing_deg: float
+    height_m: float = 0.0  # signed step height (negative = down), obstacles: their height
+
+
+@dataclass
+class Scene:
+    """What the planner found in one frame."""
+
+    ok: bool  # a ground plane was found
+    plane: Plane | None
+    bearings_deg: np.ndarray  # float64 B bin centres
+    free_m: np.ndarray  # float64 B free walkable distance per bearing
+    best_bearing_deg: float | None  # None when no safe path
+    hazards: list[Hazard] = field(default_factory=list)
+    confidence: float = 0.0
+    no_safe_path: bool = False
+
+    def nearest(self, kind: str) -> Hazard | None:
+        found = [h for h in self.hazards if h.kind == kind]
+        return min(found, key=lambda h: h.distance_m) if found else None
+
+
+def ground_frame(plane: Plane) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit axes (right, forward, up) of the ground in camera coordinates."""
+    up = plane.normal / np.linalg.norm(plane.normal)
+    fwd = np.array([0.0, 0.0, 1.0]) - up * up[2]  # the optical axis projected onto the ground
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, up)  # camera x points right, y down: right = fwd x up in this frame
+    if right[0] < 0:
+        right = -right
+    return right, fwd, up
+
+
+def plan(
+    depth: np.ndarray,
+    K: Intrinsics,
+    traversable: np.ndarray,
+    curb: np.ndarray | None = None,
+    obstacle: np.ndarray | None = None,
+    road: np.ndarray | None = None,
+    gravity: np.ndarray | None = None,
+    cfg: PlannerConfig | None = None,
+) -> Scene:
+    """One frame. depth: float32 HxW metres (NaN invalid); masks: bool HxW."""
+    cfg = cfg or PlannerConfig()
+    bearings = np.arange(-cfg.field_deg + cfg.bin_deg / 2, cfg.field_deg, cfg.bin_deg)
+    none = Scene(False, None, bearings, np.zeros(len(bearings)), None, [], 0.0, True)
+    pts = np.nan_to_num(K.backproject(depth).astype(np.float64), nan=0.0)
+    valid = np.isfinite(depth) & (depth > 0.1) & (depth < cfg.max_range_m)
+    ground_pts = pts[valid & traversable]
+    if len(ground_pts) < 60:
+        return none
+    # the plane the walker stands on: fit it on the nearest ground (a larger, lower street
+    # beyond a drop-off must not win by pixel count)
+    near = ground_pts[ground_pts[:, 2] < 3.0]
+    if len(near) >= 60:
+        ground_pts = near
+    up = None if gravity is None else -np.asarray(gravity, float) / np.linalg.norm(gravity)
+    sample = ground_pts[:: max(1, len(ground_pts) // 4000)]
+    plane = ransac_plane(sample, RansacParams(iterations=80, inlier_m=0.05, max_tilt_deg=30.0), up)
+    if plane is None:
+        return none
+    right, fwd, upv = ground_frame(plane)
+    x = pts[..., 0] * right[0] + pts[..., 1] * right[1] + pts[..., 2] * right[2]
+    f = pts[..., 0] * fwd[0] + pts[..., 1] * fwd[1] + pts[..., 2] * fwd[2]
+    hgt = pts[..., 0] * upv[0] + pts[..., 1] * upv[1] + pts[..., 2] * upv[2] - plane.d
+    # grid: columns x in [-R, R], rows f in [0, R]
+    n_f = int(cfg.max_range_m / cfg.cell_m)
+    n_x = 2 * n_f
+    ix = np.floor((x + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
+    iz = np.floor(f / cfg.cell_m).astype(np.int64)
+    inside = valid & (ix >= 0) & (ix < n_x) & (iz >= 0) & (iz < n_f)
+    ground_px = inside & traversable & (np.abs(hgt) < cfg.step_m * 0.75 + 0.05)
+    seen_ground = (
+        inside & (np.abs(hgt) < 0.5) & ~(obstacle if obstacle is not None else np.zeros_like(valid))
+    )
+    obst_px = inside & (hgt > cfg.obstacle_min_m) & (hgt < cfg.obstacle_max_m)
+    if obstacle is not None:
+        obst_px |= inside & obstacle & (hgt > cfg.obstacle_min_m * 0.5)
+    free = np.zeros((n_f, n_x), bool)
+    occ = np.zeros((n_f, n_x), bool)
+    curb_cells = np.zeros((n_f, n_x), bool)
+    road_cells = np.zeros((n_f, n_x), bool)
+    free[iz[ground_px], ix[ground_px]] = True
+    occ[iz[obst_px], ix[obst_px]] = True
+    if curb is not None:
+        cp = inside & curb
+        curb_cells[iz[cp], ix[cp]] = True
+    if road is not None:
+        rp = ground_px & road
+        road_cells[iz[rp], ix[rp]] = True
+    # ground height per cell (mean over seen ground-ish points) for step detection
+    hsum = np.zeros((n_f, n_x))
+    hcnt = np.zeros((n_f, n_x))
+    np.add.at(hsum, (iz[seen_ground], ix[seen_ground]), hgt[seen_ground])
+    np.add.at(hcnt, (iz[seen_ground], ix[seen_ground]), 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        hcell = np.where(hcnt > 0, hsum / hcnt, np.nan)
+    free &= ~occ
+    # polar free space along rays from the walker's feet (grid origin: x = 0, f = 0)
+    steps = np.arange(cfg.cell_m, cfg.max_range_m, cfg.cell_m / 2)
+    free_m = np.zeros(len(bearings))
+    road_share = np.zeros(len(bearings))
+    curb_cross = np.zeros(len(bearings), bool)
+    for b, ang in enumerate(np.radians(bearings)):
+        cx = np.floor((steps * math.sin(ang) + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
+        cz = np.floor(steps * math.cos(ang) / cfg.cell_m).astype(np.int64)
+        ok = (cx >= 0) & (cx < n_x) & (cz < n_f)
+        cx, cz = cx[ok], cz[ok]
+        # the camera never sees its own feet (unseen cells before the first seen one are free);
+        # farther out, pixel rows thin out, so a short unseen gap between seen free cells is
+        # sampling, not an obstacle: the walk stops at an occupied or curb cell, or at an unseen
+        # gap longer than max(0.3 m, 10 % of the distance)
+        seen = free[cz, cx] | occ[cz, cx]
+        first = int(np.argmax(seen)) if seen.any() else len(seen)
+        stop, gap = len(cz), 0
+        last_free = -1
+        for k in range(first, len(cz)):
+            if occ[cz[k], cx[k]] or curb_cells[cz[k], cx[k]]:
+                stop = k
+                break
+            if free[cz[k], cx[k]]:
+                gap, last_free = 0, k
+                continue
+            gap += 1
+            if gap * cfg.cell_m / 2 > max(0.3, 0.1 * steps[k]):
+                stop = last_free + 1
+                break
+        free_m[b] = steps[stop - 1] if stop > 0 else 0.0
+        curb_cross[b] = bool(curb_cells[cz, cx][: stop + 2].any())
+        road_share[b] = float(road_cells[cz[:stop], cx[:stop]].mean()) if stop > 0 else 0.0
+    score = (
+        np.minimum(free_m, cfg.enough_m)
+        - cfg.turn_cost_m_per_deg * np.abs(bearings)
+        - 1.0 * road_share
+    )
+    score[free_m < cfg.stop_m] = -np.inf
+    no_path = not np.isfinite(score).any()
+    best = None if no_path else float(bearings[int(np.argmax(score))])
+    hazards = _hazards(cfg, occ, curb_cells, hcell, n_x)
+    lower = valid[valid.shape[0] // 2 :]
+    confidence = float(min(1.0, plane.inliers / max(len(sample), 1)) * lower.mean())
+    return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path)
+
+
+def _cell_polar(
+    cfg: PlannerConfig, rows: np.ndarray, cols: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    xm = (cols + 0.5) * cfg.cell_m - cfg.max_range_m
+    fm = (rows + 0.5) * cfg.cell_m
+    return np.hypot(xm, fm), np.degrees(np.arctan2(xm, fm))
+
+
+def _hazards(
+    cfg: PlannerConfig, occ: np.ndarray, curb_cells: np.ndarray, hcell: np.ndarray, n_x: int
+) -> list[Hazard]:
+    out: list[Hazard] = []
+    corridor = math.ceil(cfg.corridor_half_m / cfg.cell_m)
+    mid = n_x // 2
+    band = slice(max(0, mid - corridor), min(n_x, mid + corridor))
+    r, c = np.nonzero(occ[:, band])
+    if len(r):
+        d, b = _cell_polar(cfg, r, c + band.start)
+        k = int(np.argmin(d))
+        out.append(Hazard("obstacle", float(d[k]), float(b[k])))
+    r, c = np.nonzero(curb_cells[:, band])
+    if len(r):
+        d, b = _cell_polar(cfg, r, c + band.start)
+        k = int(np.argmin(d))
+        out.append(Hazard("curb", float(d[k]), float(b[k])))
+    # height steps along the walking direction inside the corridor (rows = forward): compare each
+    # seen cell with the seen cells 0.2-0.5 m further on, so a curb's vertical face (cells of
+    # intermediate height) does not split the step into two small ones; the full rise is the
+    # largest difference, and the edge is the last seen cell before the height starts to change
+    h = hcell[:, band]
+    near_cells, far_cells = round(0.2 / cfg.cell_m), max(round(0.5 / cfg.cell_m), 1)
+    for col in range(h.shape[1]):
+        colh = h[:, col]
+        idx = np.nonzero(np.isfinite(colh))[0]
+        for a, i in enumerate(idx):
+            later = idx[a + 1 :]
+            later = later[(later - i >= near_cells) & (later - i <= far_cells)]
+            if len(later) == 0:
+                continue
+            diffs = colh[later] - colh[i]
+            step = float(diffs[int(np.argmax(np.abs(diffs)))])
+            if abs(step) < cfg.step_m:
+                continue
+            rest = idx[a + 1 :]
+            changed = rest[np.abs(colh[rest] - colh[i]) >= cfg.step_m / 2]
+            edge = int(idx[np.searchsorted(idx, changed[0]) - 1]) if len(changed) else int(i)
+            # the full rise is measured beyond the edge (past any curb-face cells)
+            beyond = idx[(idx > edge) & (idx <= edge + far_cells + 3)]
+            if len(beyond):
+                rise = colh[beyond] - colh[i]
+                step = float(rise[int(np.argmax(np.abs(rise)))])
+            d, bearing = _cell_polar(cfg, np.array([edge]), np.array([col + band.start]))
+            out.append(
+                Hazard("dropoff" if step < 0 else "step", float(d[0]), float(bearing[0]), step)
+            )
+            break
+    # obstacles and curbs: the nearest cell; steps: robust over the corridor columns that saw
+    # one (median distance and height), so a column that only caught a curb face does not speak
+    # for the whole step
+    nearest: dict[str, Hazard] = {}
+    steps: dict[str, list[Hazard]] = {}
+    for hz in out:
+        if hz.kind in ("dropoff", "step"):
+            steps.setdefault(hz.kind, []).append(hz)
+        elif hz.kind not in nearest or hz.distance_m < nearest[hz.kind].distance_m:
+            nearest[hz.kind] = hz
+    for kind, found in steps.items():
+        nearest[kind] = Hazard(
+            kind,
+            float(np.median([h.distance_m for h in found])),
+            float(np.median([h.bearing_deg for h in found])),
+            float(np.median([h.height_m for h in found])),
+        )
+    return list(nearest.values())
+
+
+@dataclass
+class Tracker:
+    """Bearing smoothing with hysteresis: a new direction must win for `hold` frames."""
+
+    alpha: float = 0.4  # EMA weight of a new bearing
+    margin_deg: float = 10.0  # a jump larger than this waits for confirmation
+    hold: int = 3
+    bearing_deg: float | None = None
+    _pending: int = 0
+
+    def update(self, scene: Scene) -> float | None:
+        new = scene.best_bearing_deg
+        if new is None:
+            self._pending = 0
+            self.bearing_deg = None
+            return None
+        if self.bearing_deg is None:
+            self.bearing_deg = new
+            return new
+        if abs(new - self.bearing_deg) > self.margin_deg:
+            self._pending += 1
+            if self._pending < self.hold:
+                return self.bearing_deg
+        self._pending = 0
+        self.bearing_deg = (1 - self.alpha) * self.bearing_deg + self.alpha * new
+        return self.bearing_deg

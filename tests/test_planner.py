@@ -1,0 +1,133 @@
+"""The planner on constructed scenes: open ground, a wall ahead, a gap to the left, a curb ahead."""
+
+import math
+
+import numpy as np
+import pytest
+
+from devices.frame import Intrinsics
+from feedback.planner import PlannerConfig, Scene, Tracker, plan
+
+K = Intrinsics.from_fov(160, 120, 70.0, 55.0)
+HEIGHT, PITCH = 1.5, math.radians(20)
+
+
+def scene(
+    wall_y: float | None = None,
+    wall_x: tuple[float, float] = (-9, 9),
+    drop_y: float | None = None,
+    drop_m: float = 0.15,
+):  # type: ignore[no-untyped-def]
+    """Exact depth and masks for a camera at 1.5 m pitched 20 deg down, looking along +y."""
+    rx, ry = K.rays()
+    c, s = math.cos(PITCH), math.sin(PITCH)
+    # world (x right, y forward, z up) directions of camera rays (x, y, 1)
+    dx, dy, dz = rx, c * 1.0 - s * ry, -s * 1.0 - c * ry
+    t = np.full(rx.shape, np.inf)
+    trav = np.zeros(rx.shape, bool)
+    curb = np.zeros(rx.shape, bool)
+    obst = np.zeros(rx.shape, bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tg = np.where(dz < 0, HEIGHT / -dz, np.inf)  # ground z = 0
+        if drop_y is not None:
+            beyond = dy * tg > drop_y
+            tg_low = np.where(dz < 0, (HEIGHT + drop_m) / -dz, np.inf)
+            tf = drop_y / dy  # the curb face at y = drop_y
+            zf = HEIGHT + dz * tf
+            face = (
+                beyond & (zf >= min(0.0, -drop_m)) & (zf <= max(0.0, -drop_m))
+            )  # only a step up shows its face
+            tg = np.where(beyond, tg_low, tg)
+            tg = np.where(face, tf, tg)
+            curb |= face
+        t, trav = tg, np.isfinite(tg) & ~curb
+        if wall_y is not None:
+            tw = wall_y / dy
+            xw, zw = dx * tw, HEIGHT + dz * tw
+            hit = (
+                (dy > 0) & (xw >= wall_x[0]) & (xw <= wall_x[1]) & (zw >= -1) & (zw <= 3) & (tw < t)
+            )
+            t = np.where(hit, tw, t)
+            trav &= ~hit
+            curb &= ~hit
+            obst |= hit
+    depth = np.where(np.isfinite(t) & (t < 30), t, np.nan).astype(np.float32)
+    gravity = np.array([0.0, c, s])  # world down (0, 0, -1) in camera coordinates
+    return depth, trav, curb, obst, gravity
+
+
+def run(**kw) -> Scene:  # type: ignore[no-untyped-def]
+    depth, trav, curb, obst, g = scene(**kw)
+    return plan(depth, K, trav, curb, obst, gravity=g)
+
+
+def test_open_ground_goes_straight_with_no_hazards() -> None:
+    s = run()
+    assert s.ok and not s.no_safe_path
+    assert abs(s.best_bearing_deg) <= 5  # type: ignore[arg-type]
+    assert s.free_m[len(s.free_m) // 2] > 5.0
+    assert abs(-s.plane.d - HEIGHT) < 0.02  # type: ignore[union-attr]
+    assert s.hazards == []
+
+
+def test_wall_ahead_is_an_obstacle_at_its_distance() -> None:
+    s = run(wall_y=3.0)
+    ob = s.nearest("obstacle")
+    assert ob is not None and abs(ob.distance_m - 3.0) < 0.2 and abs(ob.bearing_deg) < 10
+    assert abs(s.free_m[len(s.free_m) // 2] - 3.0) < 0.3
+
+
+def test_gap_to_the_left_is_where_it_goes() -> None:
+    s = run(wall_y=1.8, wall_x=(-0.6, 9))
+    assert s.best_bearing_deg is not None and s.best_bearing_deg < -10
+
+
+def test_close_wall_everywhere_means_no_safe_path() -> None:
+    s = run(wall_y=0.8)
+    assert s.no_safe_path and s.best_bearing_deg is None
+
+
+def test_drop_off_ahead_from_depth_alone() -> None:
+    depth, trav, _curb, _obst, g = scene(drop_y=2.5)  # its face points away: only depth shows it
+    s = plan(depth, K, trav, None, None, gravity=g)
+    d = s.nearest("dropoff")
+    assert (
+        d is not None
+        and abs(d.distance_m - 2.5) < 0.2
+        and d.height_m == pytest.approx(-0.15, abs=0.02)
+    )
+    assert abs(-s.plane.d - HEIGHT) < 0.02  # type: ignore[union-attr]  # the walker's ground, not the street below
+    assert s.free_m[len(s.free_m) // 2] < 2.7  # the walkable distance ends at the edge
+
+
+def test_curb_ahead_from_the_curb_class_and_from_depth() -> None:
+    depth, trav, curb, obst, g = scene(drop_y=2.5, drop_m=-0.15)  # a curb up onto a sidewalk
+    assert curb.any()
+    s = plan(depth, K, trav, curb, obst, gravity=g)
+    c = s.nearest("curb")
+    assert c is not None and abs(c.distance_m - 2.5) < 0.2
+    up = s.nearest("step")
+    assert up is not None and up.height_m == pytest.approx(0.15, abs=0.03)
+    assert s.free_m[len(s.free_m) // 2] < 2.7
+
+
+def test_tracker_smooths_and_waits_before_jumping() -> None:
+    tr = Tracker(alpha=0.5, margin_deg=10, hold=3)
+    b = np.arange(-42.5, 45, 5.0)
+    mk = lambda deg: Scene(True, None, b, np.ones(len(b)), deg)  # noqa: E731
+    assert tr.update(mk(0.0)) == 0.0
+    assert tr.update(mk(4.0)) == pytest.approx(2.0)
+    assert tr.update(mk(30.0)) == pytest.approx(2.0)  # a jump waits
+    assert tr.update(mk(30.0)) == pytest.approx(2.0)
+    assert tr.update(mk(30.0)) == pytest.approx(16.0)  # confirmed on the third frame
+    assert tr.update(mk(None)) is None
+
+
+def test_config_validation_names_the_field() -> None:
+    from devices.schema import ConfigError, from_dict
+
+    with pytest.raises(
+        ConfigError, match=r"'field_deg' = 200.0 deg is out of range; allowed 5.0 to 90.0 deg"
+    ):
+        from_dict(PlannerConfig, {"field_deg": 200}, "profile.yaml")
+    assert PlannerConfig().stop_m == 1.0
