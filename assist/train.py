@@ -196,8 +196,11 @@ def evaluate(
                 logits = F.interpolate(logits, size=lab.shape, mode="bilinear", align_corners=False)
                 conf += confusion(logits[0].argmax(0).numpy(), lab, n, labels.ignore_index)
             per = iou(conf)
+            labelled = [
+                c for c in range(n) if conf[c].sum() > 0
+            ]  # as assist eval: labelled classes
             results[ds.name] = {
-                "miou": mean_defined(per),
+                "miou": mean_defined(per, labelled),
                 "iou": {
                     labels.names[c]: (None if math.isnan(v) else round(float(v), 4))
                     for c, v in enumerate(per)
