@@ -1,0 +1,36 @@
+# Feedback preset 'haptic-only': Vibration only, for noisy streets or when hearing must stay free.
+name: haptic-only
+description: "Vibration only, for noisy streets or when hearing must stay free."
+modalities:
+  # Spatial sonification (path tone, obstacle beeps, curb earcons).
+  sound: false
+  # Spoken cues.
+  speech: false
+  # Vibration (belt or motor array).
+  haptics: true
+# Master volume, dB full scale.
+volume_db: -12.0
+# Speech level relative to the sonification, dB.
+speech_gain_db: 0.0
+# Path-tone pitch range, Hz.
+pitch_min_hz: 300.0
+pitch_max_hz: 900.0
+# Speech rate, words per minute; espeak-ng voice.
+speech_rate_wpm: 170.0
+voice: en
+# 0 warnings only, 1 + directions, 2 + distances, 3 + info.
+verbosity: 2
+# clock, degrees or leftright.
+direction_style: clock
+# Warn of curbs, drop-offs and obstacles closer than this, metres; say stop below stop_m.
+warn_m: 3.0
+stop_m: 1.0
+intervals:
+  # Minimum seconds between direction cues, between warnings of one kind, between info cues.
+  direction_s: 3.0
+  warning_s: 2.0
+  info_s: 10.0
+# Left/right balance, -1 to 1.
+balance: 0.0
+# Vibration intensity, 0 to 1.
+haptic_intensity: 0.8

@@ -1,0 +1,208 @@
+"""Cue scheduling: what to say or sound, when, and what to keep quiet about.
+
+Priorities: stop / imminent obstacle > drop-off and curb > direction > info. Each kind has a
+minimum interval (from the profile) and hysteresis: a warning fires when a hazard comes within
+`warn_m` and re-arms only when it has moved beyond `warn_m + rearm_m` or been gone for a
+while, so a curb seen flickering at 2.9-3.1 m is announced once. Speech never overlaps: while a
+spoken cue is playing, lower-priority cues wait (and are dropped if stale); a higher-priority
+cue interrupts. States: starting, guiding, warning, stopped, perception lost. Losing perception
+(no scene for `lost_after_s`) produces one `lost` cue; regaining it an `info` cue.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+from dataclasses import asdict, dataclass
+
+from feedback.planner import Scene
+from feedback.profile import FeedbackProfile
+
+KINDS = ("direction", "curb", "dropoff", "obstacle", "stop", "lost", "info")
+PRIORITY = {"stop": 0, "lost": 0, "obstacle": 1, "dropoff": 1, "curb": 1, "direction": 2, "info": 3}
+
+
+class State(enum.Enum):
+    STARTING = "starting"
+    GUIDING = "guiding"
+    WARNING = "warning"
+    STOPPED = "stopped"
+    LOST = "lost"
+
+
+@dataclass
+class Cue:
+    """One cue event; the timeline is these as JSON lines."""
+
+    t_s: float
+    frame: int
+    kind: str
+    bearing_deg: float | None
+    distance_m: float | None
+    text: str
+    priority: int
+    interrupt: bool = False
+
+    def to_json(self) -> str:
+        d = asdict(self)
+        for k in ("bearing_deg", "distance_m"):
+            if d[k] is not None:
+                d[k] = round(d[k], 2)
+        d["t_s"] = round(d["t_s"], 3)
+        return json.dumps(d)
+
+
+def direction_words(bearing_deg: float, style: str) -> str:
+    """Spoken direction: clock face, degrees or left/right."""
+    b = bearing_deg
+    if style == "clock":
+        hour = round(b / 30.0) % 12 or 12
+        return "straight ahead" if hour == 12 else f"at {hour} o'clock"
+    if style == "degrees":
+        if abs(b) < 3:
+            return "straight ahead"
+        return f"{abs(round(b))} degrees {'right' if b > 0 else 'left'}"
+    if abs(b) < 8:
+        return "straight ahead"
+    side = "right" if b > 0 else "left"
+    return f"slightly {side}" if abs(b) < 25 else f"bear {side}"
+
+
+class Scheduler:
+    """Turns scenes into cues for one profile."""
+
+    def __init__(
+        self,
+        profile: FeedbackProfile,
+        lost_after_s: float = 0.3,
+        rearm_m: float = 0.75,
+        forget_s: float = 1.5,
+    ) -> None:
+        self.p = profile
+        self.lost_after_s = lost_after_s
+        self.rearm_m = rearm_m
+        self.forget_s = forget_s
+        self.state = State.STARTING
+        self.last_cue: Cue | None = None
+        self._last_time: dict[str, float] = {}
+        self._armed: dict[str, bool] = {k: True for k in ("curb", "dropoff", "obstacle", "stop")}
+        self._last_seen: dict[str, float] = {}
+        self._speech_until = -1.0
+        self._last_scene_t: float | None = None
+        self._first_t: float | None = None
+        self._last_bearing: float | None = None
+
+    def _speech_s(self, text: str) -> float:
+        return 0.3 + len(text.split()) * 60.0 / self.p.speech_rate_wpm
+
+    def _emit(
+        self,
+        out: list[Cue],
+        t: float,
+        frame: int,
+        kind: str,
+        bearing: float | None,
+        distance: float | None,
+        text: str,
+        priority: int | None = None,
+    ) -> None:
+        prio = PRIORITY[kind] if priority is None else priority
+        busy = t < self._speech_until
+        last = self.last_cue
+        # a more urgent cue interrupts; so does a top-priority cue of another kind ("back" after "lost")
+        interrupt = (
+            busy
+            and last is not None
+            and (prio < last.priority or (prio == 0 and kind != last.kind))
+        )
+        if busy and not interrupt:
+            return  # no overlapping speech: it will be cued again when due
+        cue = Cue(t, frame, kind, bearing, distance, text, prio, interrupt)
+        out.append(cue)
+        self.last_cue = cue
+        self._last_time[kind] = t
+        self._speech_until = t + self._speech_s(text)
+
+    def _due(self, kind: str, t: float, interval: float) -> bool:
+        return t - self._last_time.get(kind, -1e9) >= interval
+
+    def repeat_last(self, t_s: float, frame: int) -> Cue | None:
+        """The last cue again (a button for the pedestrian)."""
+        if self.last_cue is None:
+            return None
+        c = self.last_cue
+        return Cue(t_s, frame, c.kind, c.bearing_deg, c.distance_m, c.text, c.priority, True)
+
+    def update(self, t_s: float, frame: int, scene: Scene | None) -> list[Cue]:
+        """Cues for one frame; `scene` None (or not ok) means perception failed for it."""
+        out: list[Cue] = []
+        p = self.p
+        if self._first_t is None:
+            self._first_t = t_s
+        if scene is None or not scene.ok:
+            since = t_s - (self._last_scene_t if self._last_scene_t is not None else self._first_t)
+            if self.state is not State.LOST and since >= self.lost_after_s:
+                self.state = State.LOST
+                self._speech_until = -1.0  # this one interrupts whatever was playing
+                self._emit(out, t_s, frame, "lost", None, None, "perception lost, stop and wait")
+            return out
+        if self.state is State.LOST:
+            # as urgent as "lost": the pedestrian was told to stop and wait
+            self._emit(
+                out, t_s, frame, "info", None, None, "perception back", priority=PRIORITY["lost"]
+            )
+        self._last_scene_t = t_s
+        warned = False
+        ob = scene.nearest("obstacle")
+        if (ob is not None and ob.distance_m < p.stop_m) or scene.no_safe_path:
+            if self._armed["stop"]:
+                dist = ob.distance_m if ob is not None else None
+                self._emit(out, t_s, frame, "stop", ob.bearing_deg if ob else None, dist, "stop")
+                self._armed["stop"] = False
+            self.state = State.STOPPED
+            return out
+        self._armed["stop"] = True
+        for kind, word in (("dropoff", "drop-off"), ("curb", "curb"), ("obstacle", "obstacle")):
+            hz = scene.nearest(kind) or (scene.nearest("step") if kind == "curb" else None)
+            if hz is not None:
+                self._last_seen[kind] = t_s
+            if (hz is not None and hz.distance_m > p.warn_m + self.rearm_m) or (
+                hz is None and t_s - self._last_seen.get(kind, -1e9) > self.forget_s
+            ):
+                self._armed[kind] = True
+            if (
+                hz is not None
+                and hz.distance_m <= p.warn_m
+                and self._armed[kind]
+                and self._due(kind, t_s, p.intervals.warning_s)
+            ):
+                text = (
+                    word
+                    if p.verbosity < 2
+                    else f"{word}, {hz.distance_m:.0f} metres"
+                    if hz.distance_m >= 1.5
+                    else f"{word}, close"
+                )
+                if p.verbosity >= 1:
+                    text += ", " + direction_words(hz.bearing_deg, p.direction_style)
+                self._emit(out, t_s, frame, kind, hz.bearing_deg, hz.distance_m, text)
+                self._armed[kind] = False
+                warned = True
+        if warned:
+            self.state = State.WARNING
+            return out
+        self.state = State.GUIDING
+        b = scene.best_bearing_deg
+        if (
+            b is not None
+            and p.verbosity >= 1
+            and self._due("direction", t_s, p.intervals.direction_s)
+        ):
+            changed = self._last_bearing is None or abs(b - self._last_bearing) >= 15.0
+            if changed or p.verbosity >= 3:
+                free = float(scene.free_m[int(abs(scene.bearings_deg - b).argmin())])
+                self._emit(
+                    out, t_s, frame, "direction", b, free, direction_words(b, p.direction_style)
+                )
+                self._last_bearing = b
+        return out

@@ -1,0 +1,123 @@
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from devices.schema import ConfigError
+from feedback.planner import Hazard, Scene
+from feedback.profile import PRESETS, load_feedback_profile
+from feedback.scheduler import Scheduler, State, direction_words
+
+B = np.arange(-42.5, 45, 5.0)
+
+
+def sc(
+    best: float | None = 0.0,
+    hazards: list[Hazard] | None = None,
+    free: float = 6.0,
+    no_path: bool = False,
+) -> Scene:
+    return Scene(True, None, B, np.full(len(B), free), best, hazards or [], 0.9, no_path)
+
+
+def run(s: Scheduler, scenes: list[Scene | None], dt: float = 1 / 15) -> list:  # type: ignore[type-arg]
+    cues = []
+    for k, scene in enumerate(scenes):
+        cues += s.update(k * dt, k, scene)
+    return cues
+
+
+def test_presets_load_and_validate(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    for name in PRESETS:
+        assert load_feedback_profile(name).name == name
+    bad = tmp_path / "p.yaml"
+    bad.write_text(
+        (load_feedback_profile.__globals__["CONFIG_DIR"] / "profiles" / "default.yaml")
+        .read_text()
+        .replace("warn_m: 3.0", "warn_m: 40")
+    )
+    with pytest.raises(
+        ConfigError, match=r"'warn_m' = 40.0 m is out of range; allowed 0.5 to 15.0 m"
+    ):
+        load_feedback_profile(str(bad))
+    bad.write_text(
+        (load_feedback_profile.__globals__["CONFIG_DIR"] / "profiles" / "default.yaml")
+        .read_text()
+        .replace("stop_m: 1.0", "stop_m: 4.0")
+    )
+    with pytest.raises(ConfigError, match=r"stop_m .* must be below warn_m"):
+        load_feedback_profile(str(bad))
+
+
+def test_a_curb_is_announced_once_despite_flicker_and_rearms_after() -> None:
+    s = Scheduler(load_feedback_profile("default"))
+    flicker = [
+        sc(hazards=[Hazard("curb", 2.9 + 0.2 * (k % 2), 0.0)]) for k in range(60)
+    ]  # 4 s at 2.9-3.1 m
+    cues = [c for c in run(s, flicker) if c.kind == "curb"]
+    assert len(cues) == 1 and "curb" in cues[0].text and cues[0].distance_m == pytest.approx(2.9)
+    # gone for a while, then back: announced again
+    later = [sc() for _ in range(40)] + [sc(hazards=[Hazard("curb", 2.5, 0.0)])]
+    s2_cues = [c for c in run(s, flicker[:1] + later) if c.kind == "curb"]
+    assert s2_cues and s2_cues[-1].distance_m == pytest.approx(2.5)
+
+
+def test_stop_outranks_and_interrupts_a_direction() -> None:
+    s = Scheduler(load_feedback_profile("beginner"))
+    cues = s.update(0.0, 0, sc(best=30.0))  # a direction starts speaking
+    assert cues[0].kind == "direction"
+    cues = s.update(0.2, 1, sc(hazards=[Hazard("obstacle", 0.6, 0.0)]))
+    assert [c.kind for c in cues] == ["stop"] and cues[0].interrupt
+    assert s.state is State.STOPPED
+    assert s.update(0.4, 2, sc(hazards=[Hazard("obstacle", 0.6, 0.0)])) == []  # said once
+
+
+def test_no_overlapping_speech_and_direction_rate_limit() -> None:
+    s = Scheduler(load_feedback_profile("default"))
+    scenes = [
+        sc(best=30.0 if (k // 3) % 2 else -30.0) for k in range(90)
+    ]  # a jittery best bearing, 6 s
+    cues = run(s, scenes)
+    d = [c for c in cues if c.kind == "direction"]
+    gaps = np.diff([c.t_s for c in d])
+    assert len(d) >= 2 and (gaps >= 3.0 - 1e-9).all()  # default: at least 3 s between directions
+    for a, b in itertools.pairwise(
+        cues
+    ):  # a cue never starts while speech plays, unless it interrupts
+        assert b.t_s >= a.t_s + 0.3 or b.interrupt
+
+
+def test_losing_and_regaining_perception() -> None:
+    s = Scheduler(load_feedback_profile("default"), lost_after_s=0.3)
+    cues = run(s, [sc()] * 3 + [None] * 10 + [sc()])
+    kinds = [c.kind for c in cues]
+    assert kinds.count("lost") == 1 and kinds[-1] == "info" and "back" in cues[-1].text
+    lost = next(c for c in cues if c.kind == "lost")
+    assert (
+        lost.t_s - 3 / 15 <= 0.3 + 1 / 15 + 1e-9
+    )  # within 300 ms (plus one frame) of the last scene
+    assert s.state is State.GUIDING
+
+
+def test_warnings_only_at_verbosity_zero_and_repeat_last() -> None:
+    s = Scheduler(load_feedback_profile("expert"))
+    cues = run(s, [sc(best=30.0)] * 30 + [sc(hazards=[Hazard("dropoff", 2.0, -20.0, -0.2)])])
+    assert [c.kind for c in cues] == ["dropoff"] and cues[0].text == "drop-off"
+    again = s.repeat_last(5.0, 99)
+    assert again is not None and again.text == "drop-off" and again.interrupt
+    line = json.loads(cues[0].to_json())
+    assert set(line) >= {"t_s", "frame", "kind", "bearing_deg", "distance_m", "text"}
+
+
+def test_direction_styles() -> None:
+    assert direction_words(0.0, "clock") == "straight ahead"
+    assert (
+        direction_words(-30.0, "clock") == "at 11 o'clock"
+        and direction_words(60.0, "clock") == "at 2 o'clock"
+    )
+    assert direction_words(20.0, "degrees") == "20 degrees right"
+    assert (
+        direction_words(-12.0, "leftright") == "slightly left"
+        and direction_words(40.0, "leftright") == "bear right"
+    )
