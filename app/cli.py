@@ -376,6 +376,69 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_profile_try(args: argparse.Namespace) -> int:
+    from app.profile_try import try_profile
+    from feedback.profile import load_feedback_profile
+
+    prof = load_feedback_profile(args.profile)
+    res = try_profile(
+        Path(args.walk),
+        prof,
+        Path(args.out),
+        model=Path(args.model) if args.model else None,
+        frames=args.frames,
+        progress=not args.quiet,
+    )
+    for notice in res.notices:
+        print(f"notice: {notice}", file=sys.stderr)
+    s = res.stats
+    print(
+        f"{prof.name}: {s['cues']} cues in {s['duration_s']:.1f} s ({s['cues_per_minute']:.1f}/min), "
+        f"longest silence {s['longest_silence_s']:.1f} s, {len(s['warnings'])} warnings; "
+        f"wrote cues.jsonl, audio.wav, overlay.mp4, stats.json to {args.out}"
+    )
+    return 0
+
+
+def cmd_profile_diff(args: argparse.Namespace) -> int:
+    from app.profile_try import try_profile
+    from feedback.profile import load_feedback_profile
+
+    out = Path(args.out)
+    rows = []
+    for name in (args.a, args.b):
+        prof = load_feedback_profile(name)
+        res = try_profile(
+            Path(args.walk), prof, out / prof.name, frames=args.frames, progress=not args.quiet
+        )
+        rows.append((prof.name, res.stats))
+    keys = ("cues", "cues_per_minute", "longest_silence_s")
+    print(f"{'':<22}" + "".join(f"{n:>16}" for n, _ in rows))
+    for k in keys:
+        print(f"{k:<22}" + "".join(f"{s[k]:>16}" for _, s in rows))
+    kinds = sorted({k for _, s in rows for k in s["cues_per_minute_by_kind"]})
+    for k in kinds:
+        print(
+            f"{k + ' /min':<22}"
+            + "".join(f"{s['cues_per_minute_by_kind'].get(k, 0):>16}" for _, s in rows)
+        )
+    leads = [
+        "{:.1f}".format(min((w["lead_distance_m"] for w in s["warnings"]), default=float("nan")))
+        for _, s in rows
+    ]
+    print(f"{'min warning lead (m)':<22}" + "".join(f"{v:>16}" for v in leads))
+    print(f"outputs of each profile in {out}/<profile>/")
+    return 0
+
+
+def cmd_profile_new(args: argparse.Namespace) -> int:
+    from app.profile_try import new_profile
+
+    path = new_profile(args.name, args.from_preset, Path(args.out or f"{args.name}.yaml"))
+    print(f"wrote {path}; edit it, then: assist profile try WALK --profile {path}")
+    return 0
+
+
 def cmd_models(args: argparse.Namespace) -> int:
     from assist.models import REGISTRY, create_model
     from assist.models.stats import count_macs, count_params
@@ -567,6 +630,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, help="onnxruntime threads [all cores]")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(fn=cmd_eval)
+
+    prof = sub.add_parser(
+        "profile", help="fit a feedback profile: try it on a walk, compare two, start a new one"
+    )
+    psub = prof.add_subparsers(dest="profile_command", required=True, metavar="ACTION")
+    p = psub.add_parser(
+        "try", help="replay a walk with a profile: cues.jsonl, audio.wav, overlay.mp4, stats.json"
+    )
+    p.add_argument("walk", help="walk folder (or .mcap)")
+    p.add_argument("--profile", default="default", help="preset name or YAML path [default]")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument(
+        "--model", help="ONNX model for the masks [the walk's labels, else the default model]"
+    )
+    p.add_argument("--frames", type=int, help="only the first N frames")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_profile_try)
+    p = psub.add_parser("diff", help="compare two profiles on one walk")
+    p.add_argument("a", help="first profile (preset or YAML)")
+    p.add_argument("b", help="second profile (preset or YAML)")
+    p.add_argument("walk", help="walk folder (or .mcap)")
+    p.add_argument(
+        "--out", default="assist-out/profile-diff", help="output folder [assist-out/profile-diff]"
+    )
+    p.add_argument("--frames", type=int, help="only the first N frames")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_profile_diff)
+    p = psub.add_parser("new", help="start a personal profile from a preset")
+    p.add_argument("name", help="profile name")
+    p.add_argument("--from", dest="from_preset", default="default", help="preset to copy [default]")
+    p.add_argument("--out", help="YAML file to write [NAME.yaml]")
+    p.set_defaults(fn=cmd_profile_new)
 
     p = sub.add_parser("models", help="the segmentation models with parameters and GMACs")
     p.add_argument(

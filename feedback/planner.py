@@ -36,6 +36,8 @@ class PlannerConfig:
     bin_deg: float = spec(default=5.0, range=(1.0, 15.0), unit="deg")
     # Top-down grid cell size.
     cell_m: float = spec(default=0.1, range=(0.02, 0.5), unit="m")
+    # A cell is occupied only with at least this many obstacle points (stereo speckle is single pixels).
+    min_points: int = spec(default=4, range=(1, 1000))
     # Farthest distance considered.
     max_range_m: float = spec(default=8.0, range=(1.0, 30.0), unit="m")
     # Half of the walking corridor (body half-width plus margin).
@@ -138,11 +140,12 @@ def plan(
     if obstacle is not None:
         obst_px |= inside & obstacle & (hgt > cfg.obstacle_min_m * 0.5)
     free = np.zeros((n_f, n_x), bool)
-    occ = np.zeros((n_f, n_x), bool)
     curb_cells = np.zeros((n_f, n_x), bool)
     road_cells = np.zeros((n_f, n_x), bool)
     free[iz[ground_px], ix[ground_px]] = True
-    occ[iz[obst_px], ix[obst_px]] = True
+    occ_count = np.zeros((n_f, n_x), np.int32)
+    np.add.at(occ_count, (iz[obst_px], ix[obst_px]), 1)
+    occ = occ_count >= cfg.min_points
     if curb is not None:
         cp = inside & curb
         curb_cells[iz[cp], ix[cp]] = True

@@ -1,0 +1,229 @@
+"""`assist profile try|diff|new`: tune a feedback profile on a recorded walk.
+
+`try` replays a walk through the planner, the cue scheduler and the renderers with one profile,
+and writes what the pedestrian would have got: `cues.jsonl` (the cue timeline), `audio.wav`
+(the stereo mix: sonification and speech), `overlay.mp4` (masks, walkable direction, cue
+captions) and `stats.json` (cues per minute, each warning's lead distance and time, the longest
+silence). Masks come from `--model`, else from the walk's ground-truth labels, else from the
+default model.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from app.viewer import depth_image
+from devices.labels import load_label_set
+from devices.replay import open_recording
+from feedback.audio import RATE, Mixer, earcon, tone
+from feedback.planner import Tracker, plan
+from feedback.profile import FeedbackProfile
+from feedback.scheduler import Cue, Scheduler
+
+ASSUMED_SPEED_M_S = 1.2
+
+
+@dataclass
+class TryResult:
+    cues: list[Cue]
+    stats: dict[str, Any]
+    notices: list[str]
+
+
+def _masks(frame: Any, segmenter: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    if segmenter is not None:
+        seg = segmenter.segment(frame)
+        road = (
+            seg.classes == seg.labels.id_of("road")
+            if "road" in seg.labels.names
+            else np.zeros_like(seg.traversable)
+        )
+        return seg.traversable, seg.curb, seg.obstacle, road
+    labels = load_label_set("assist")
+    ids = frame.labels
+    role = {r: np.isin(ids, labels.role_ids(r)) for r in ("traversable", "curb", "obstacle")}
+    return role["traversable"], role["curb"], role["obstacle"], ids == labels.id_of("road")
+
+
+def try_profile(
+    walk: Path,
+    profile: FeedbackProfile,
+    out: Path,
+    model: Path | None = None,
+    frames: int | None = None,
+    progress: bool = True,
+    video: bool = True,
+) -> TryResult:
+    rec = open_recording(walk)
+    segmenter = None
+    if model is not None or rec.meta.labels is None:
+        from app.segment import default_model
+        from assist.runtime import Segmenter
+
+        segmenter = Segmenter(model or default_model())
+    out.mkdir(parents=True, exist_ok=True)
+    speed = ASSUMED_SPEED_M_S
+    truth = Path(walk) / "synthetic.json"
+    if truth.exists():
+        speed = float(json.loads(truth.read_text()).get("walking_speed_m_s", speed))
+    sched, tracker, mixer = Scheduler(profile), Tracker(), Mixer(profile.volume_db, profile.balance)
+    n = len(rec) if frames is None else min(frames, len(rec))
+    t0 = rec.t_ns[0]
+    cues: list[Cue] = []
+    writer = None
+    caption, caption_until = "", -1.0
+    next_tone = 0.0
+    duration = 0.0
+    for k in tqdm(range(n), desc=f"profile {profile.name}", unit="frame", disable=not progress):
+        f = rec.frame(k)
+        t = (f.t_ns - t0) * 1e-9
+        duration = t
+        trav, curb, obst, road = _masks(f, segmenter)
+        scene = plan(
+            f.depth, f.intrinsics, trav, curb, obst, road, f.imu.gravity if f.imu else None
+        )
+        if scene.ok:
+            scene.best_bearing_deg = tracker.update(scene)
+        new = sched.update(t, k, scene)
+        cues += new
+        for c in new:
+            if profile.modalities.sound and c.kind in ("curb", "dropoff"):
+                step = -1.0 if c.kind == "dropoff" else 1.0
+                mixer.add_mono(t, earcon(c.kind, step), c.bearing_deg, 0.0)
+            speak_t = t + (
+                0.3 if profile.modalities.sound and c.kind in ("curb", "dropoff") else 0.0
+            )
+            if profile.modalities.speech:
+                mixer.add_speech(
+                    speak_t, c.text, profile.speech_rate_wpm, profile.voice, profile.speech_gain_db
+                )
+            caption, caption_until = c.text, t + 2.0
+        if profile.modalities.sound and scene.ok and t >= next_tone:
+            b = scene.best_bearing_deg
+            ob = scene.nearest("obstacle")
+            if ob is not None and ob.distance_m < profile.warn_m:
+                mixer.add_mono(t, tone(1200.0, 0.05, "beep"), ob.bearing_deg, -6.0)
+                next_tone = t + max(0.12, 0.15 * ob.distance_m)
+            elif b is not None:
+                free = float(scene.free_m[int(np.abs(scene.bearings_deg - b).argmin())])
+                share = min(1.0, free / 6.0)
+                pitch = profile.pitch_max_hz - (profile.pitch_max_hz - profile.pitch_min_hz) * share
+                mixer.add_mono(t, tone(pitch, 0.08), b, -10.0)
+                next_tone = t + 0.3 + 0.15 * free
+        if video:
+            img = _overlay(
+                f,
+                trav,
+                curb,
+                obst,
+                scene.best_bearing_deg if scene.ok else None,
+                caption if t < caption_until else "",
+                sched.state.value,
+            )
+            if writer is None:
+                writer = cv2.VideoWriter(
+                    str(out / "overlay.mp4"),
+                    cv2.VideoWriter.fourcc(*"mp4v"),
+                    rec.meta.fps,
+                    (img.shape[1], img.shape[0]),
+                )
+            writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    if writer is not None:
+        writer.release()
+    (out / "cues.jsonl").write_text("".join(c.to_json() + "\n" for c in cues))
+    mixer.write_wav(str(out / "audio.wav"), duration + 0.5)
+    stats = _stats(cues, duration, speed, profile)
+    (out / "stats.json").write_text(json.dumps(stats, indent=1))
+    return TryResult(cues, stats, mixer.notices)
+
+
+def _overlay(
+    f: Any,
+    trav: np.ndarray,
+    curb: np.ndarray,
+    obst: np.ndarray,
+    bearing: float | None,
+    caption: str,
+    state: str,
+) -> np.ndarray:
+    img = f.color.astype(np.float32)
+    for mask, col in ((trav, (0, 200, 0)), (curb, (255, 160, 0)), (obst, (230, 30, 30))):
+        img[mask] = 0.55 * img[mask] + 0.45 * np.array(col, np.float32)
+    img = img.astype(np.uint8)
+    h, w = img.shape[:2]
+    if bearing is not None:
+        base = (w // 2, h - 8)
+        tip = (
+            int(base[0] + 0.35 * h * math.sin(math.radians(bearing))),
+            int(base[1] - 0.35 * h * math.cos(math.radians(bearing))),
+        )
+        cv2.arrowedLine(img, base, tip, (255, 255, 255), 3, cv2.LINE_AA, tipLength=0.25)
+        cv2.arrowedLine(img, base, tip, (0, 120, 255), 1, cv2.LINE_AA, tipLength=0.25)
+    small = cv2.resize(depth_image(f.depth), (w // 4, h // 4), interpolation=cv2.INTER_NEAREST)
+    img[: small.shape[0], w - small.shape[1] :] = small
+    scale = max(0.4, w / 800)
+    for text, y in ((state, int(18 * scale / 0.45)), (caption, h - int(40 * scale / 0.45))):
+        if text:
+            cv2.putText(
+                img, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA
+            )
+            cv2.putText(
+                img, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA
+            )
+    return img
+
+
+def _stats(
+    cues: list[Cue], duration_s: float, speed: float, profile: FeedbackProfile
+) -> dict[str, Any]:
+    minutes = max(duration_s / 60.0, 1e-9)
+    kinds: dict[str, int] = {}
+    for c in cues:
+        kinds[c.kind] = kinds.get(c.kind, 0) + 1
+    times = [0.0] + [c.t_s for c in cues] + [duration_s]
+    warnings = [
+        {
+            "t_s": round(c.t_s, 2),
+            "kind": c.kind,
+            "lead_distance_m": round(c.distance_m, 2),
+            "lead_time_s": round(c.distance_m / speed, 2),
+        }
+        for c in cues
+        if c.kind in ("curb", "dropoff", "obstacle") and c.distance_m is not None
+    ]
+    return {
+        "profile": profile.name,
+        "duration_s": round(duration_s, 2),
+        "cues": len(cues),
+        "cues_per_minute": round(len(cues) / minutes, 2),
+        "cues_per_minute_by_kind": {k: round(v / minutes, 2) for k, v in sorted(kinds.items())},
+        "warnings": warnings,
+        "longest_silence_s": round(
+            float(np.max(np.diff(times))) if len(times) > 1 else duration_s, 2
+        ),
+        "walking_speed_m_s": speed,
+        "audio_rate_hz": RATE,
+    }
+
+
+def new_profile(name: str, preset: str, out: Path) -> Path:
+    """A copy of a preset under a new name, ready to edit."""
+    from config import CONFIG_DIR
+    from feedback.profile import load_feedback_profile
+
+    load_feedback_profile(preset)  # validates the preset name
+    if out.exists():
+        raise FileExistsError(f"{out}: already exists; choose another name or --out")
+    src = CONFIG_DIR / "profiles" / f"{preset}.yaml"
+    text = src.read_text().replace(f"name: {preset}\n", f"name: {name}\n", 1)
+    out.write_text(f"# Made from the '{preset}' preset by `assist profile new`.\n" + text)
+    load_feedback_profile(str(out))  # still valid
+    return out

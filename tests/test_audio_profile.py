@@ -1,0 +1,97 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.cli import main
+from feedback.audio import (
+    RATE,
+    Mixer,
+    SpeechUnavailable,
+    earcon,
+    read_wav,
+    spatialise,
+    speech,
+    tone,
+)
+
+
+def test_spatialisation_puts_right_sounds_right() -> None:
+    mono = tone(500.0, 0.2)
+    st = spatialise(mono, 60.0)
+    left, right = np.abs(st[:, 0]).sum(), np.abs(st[:, 1]).sum()
+    assert right > 1.8 * left  # ILD: the near (right) ear is louder
+    lag = int(np.argmax(np.abs(st[:, 0]) > 1e-3)) - int(np.argmax(np.abs(st[:, 1]) > 1e-3))
+    assert 18 <= lag <= 30  # ITD: about 0.5 ms at 60 degrees
+    centre = spatialise(mono, 0.0)
+    assert np.allclose(centre[:, 0], centre[:, 1])
+
+
+def test_earcons_differ_and_the_mix_never_clips() -> None:
+    up, down, drop = earcon("curb", 1.0), earcon("curb", -1.0), earcon("dropoff")
+    assert not np.allclose(up, down) and len(drop) == int(0.35 * RATE)
+    m = Mixer(volume_db=0.0)
+    for _ in range(20):
+        m.add_mono(0.1, tone(440.0, 0.3), 0.0)
+    mix = m.render(1.0)
+    assert mix.shape[1] == 2 and np.abs(mix).max() <= 0.99 + 1e-6
+
+
+def test_speech_is_synthesised_to_samples() -> None:
+    try:
+        s = speech("curb ahead", 170, "en")
+    except SpeechUnavailable as exc:
+        pytest.skip(str(exc))
+    assert len(s) > 0.3 * RATE and np.abs(s).max() > 0.05
+
+
+def test_profile_try_writes_the_four_outputs(tmp_path: Path, small_walk: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "try"
+    assert (
+        main(["profile", "try", str(small_walk), "--profile", "beginner", "--out", str(out), "-q"])
+        == 0
+    )
+    for name in ("cues.jsonl", "audio.wav", "overlay.mp4", "stats.json"):
+        assert (out / name).exists() and (out / name).stat().st_size > 0
+    stats = json.loads((out / "stats.json").read_text())
+    assert (
+        stats["profile"] == "beginner" and stats["duration_s"] > 0 and "longest_silence_s" in stats
+    )
+    audio, sr = read_wav(str(out / "audio.wav"))
+    assert sr == RATE and audio.ndim == 2 and audio.shape[1] == 2
+    for line in (out / "cues.jsonl").read_text().splitlines():
+        cue = json.loads(line)
+        assert {"t_s", "frame", "kind", "bearing_deg", "distance_m", "text"} <= set(cue)
+
+
+def test_profile_new_and_diff(tmp_path: Path, small_walk: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    mine = tmp_path / "anna.yaml"
+    assert main(["profile", "new", "anna", "--from", "expert", "--out", str(mine)]) == 0
+    assert "name: anna" in mine.read_text()
+    assert (
+        main(["profile", "new", "anna", "--from", "expert", "--out", str(mine)]) == 2
+    )  # never overwrites
+    assert (
+        main(
+            [
+                "profile",
+                "diff",
+                "default",
+                str(mine),
+                str(small_walk),
+                "--out",
+                str(tmp_path / "d"),
+                "-q",
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "cues_per_minute" in out and "default" in out and "anna" in out
+    assert (
+        main(
+            ["profile", "try", str(small_walk), "--profile", "nosuch", "--out", str(tmp_path / "x")]
+        )
+        == 2
+    )
