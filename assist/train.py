@@ -87,6 +87,10 @@ class TrainConfig:
     # Training crop and export size, pixels.
     width: int = spec(default=320, range=(16, 4096))
     height: int = spec(default=240, range=(16, 4096))
+    # Training crop size (default: the export size); with a crop, images are homogenised to
+    # width x height first, so the deployed view is the largest scale the model saw.
+    crop_width: int | None = spec(default=None, range=(16, 4096))
+    crop_height: int | None = spec(default=None, range=(16, 4096))
     batch_size: int = spec(default=8, range=(1, 4096))
     # Samples drawn (with the source weights) per epoch.
     samples_per_epoch: int = spec(default=512, range=(1, 10**7))
@@ -142,9 +146,10 @@ class TrainSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
         rgb, lab = self.mix.load(i)
         rng = np.random.default_rng([self.cfg.seed, self.epoch, i])
-        rgb, lab = augment(
-            rgb, lab, (self.cfg.width, self.cfg.height), self.cfg.augment, rng, self.ignore
-        )
+        c = self.cfg
+        crop = (c.crop_width or c.width, c.crop_height or c.height)
+        base = (c.width, c.height) if c.crop_width else None
+        rgb, lab = augment(rgb, lab, crop, c.augment, rng, self.ignore, base=base)
         x = (rgb.astype(np.float32) - self.mean) / self.std
         return torch.from_numpy(x.transpose(2, 0, 1).copy()), torch.from_numpy(lab.astype(np.int64))
 

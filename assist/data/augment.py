@@ -47,22 +47,24 @@ def augment(
     cfg: AugmentConfig,
     rng: np.random.Generator,
     ignore_index: int = 255,
+    base: tuple[int, int] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """uint8 HxWx3 RGB + uint8 HxW ids -> the same at `size` (width, height), augmented."""
+    """uint8 HxWx3 RGB + uint8 HxW ids -> a `size` (width, height) crop, augmented.
+
+    `base` is the size images are first homogenised to (default: twice `size`, like the paper's
+    640x480 base for 320x240 crops); rescaling is relative to it, so the test-time view (the
+    whole image at `base`) is the largest scale seen in training.
+    """
     w, h = size
+    bw, bh = base if base is not None else (2 * w, 2 * h)
     if cfg.flip and rng.random() < 0.5:
         rgb, labels = rgb[:, ::-1], labels[:, ::-1]
-    if cfg.scale:
-        bw, bh = 2 * w, 2 * h  # homogenised base (the paper: 640x480 for 320x240 crops)
-        sh, sw = rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0)
-        nw, nh = max(w, round(bw * sw)), max(h, round(bh * sh))
-        rgb = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_LINEAR)
-        labels = cv2.resize(labels, (nw, nh), interpolation=cv2.INTER_NEAREST)
-        x0, y0 = int(rng.integers(0, nw - w + 1)), int(rng.integers(0, nh - h + 1))
-        rgb, labels = rgb[y0 : y0 + h, x0 : x0 + w], labels[y0 : y0 + h, x0 : x0 + w]
-    else:
-        rgb = cv2.resize(np.ascontiguousarray(rgb), (w, h), interpolation=cv2.INTER_AREA)
-        labels = cv2.resize(np.ascontiguousarray(labels), (w, h), interpolation=cv2.INTER_NEAREST)
+    sh, sw = (rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0)) if cfg.scale else (1.0, 1.0)
+    nw, nh = max(w, round(bw * sw)), max(h, round(bh * sh))
+    rgb = cv2.resize(np.ascontiguousarray(rgb), (nw, nh), interpolation=cv2.INTER_AREA)
+    labels = cv2.resize(np.ascontiguousarray(labels), (nw, nh), interpolation=cv2.INTER_NEAREST)
+    x0, y0 = int(rng.integers(0, nw - w + 1)), int(rng.integers(0, nh - h + 1))
+    rgb, labels = rgb[y0 : y0 + h, x0 : x0 + w], labels[y0 : y0 + h, x0 : x0 + w]
     if cfg.rotate:
         angle = float(rng.uniform(-20.0, 20.0))
         m = cv2.getRotationMatrix2D(((w - 1) / 2, (h - 1) / 2), angle, 1.0)

@@ -3,15 +3,19 @@
 # The paper's recipe (Adam, focal loss gamma 2, exponential decay, weight decay 2e-4, two stages,
 # its augmentations) at a CPU budget: 2 cores, about an hour. With so few epochs the paper's
 # 5e-5 learning rate (for 300 epochs on Vistas) barely moves a network trained from scratch,
-# so this recipe starts at 1e-3 and decays by 0.92 per epoch; see paper.yaml for the paper's values.
+# so this recipe starts at 1e-3 and decays by 0.95 per epoch; see paper.yaml for the paper's values.
 model: erfpsp-seq
 label_set: assist
-# Training crop and export size, pixels.
+# Export size, pixels: images are homogenised to it, rescaled by U[0.5, 1] and cropped, as in the
+# paper (640x480 base, 320x240 crops), so the deployed whole-image view is the largest training scale.
 width: 320
 height: 240
-batch_size: 8
+# Training crop, pixels.
+crop_width: 160
+crop_height: 120
+batch_size: 16
 # Samples per epoch, drawn from the sources by weight.
-samples_per_epoch: 400
+samples_per_epoch: 800
 workers: 2
 seed: 0
 val_max: 0
@@ -34,9 +38,9 @@ optim:
   # Adam learning rate at the start of each stage.
   lr: 1.0e-3
   # Exponential decay per epoch.
-  lr_decay: 0.92
+  lr_decay: 0.95
   weight_decay: 2.0e-4
 stages:
   # Stage 1: the encoder on 1/8-resolution labels; stage 2: the whole network.
-  - {name: encoder, epochs: 5}
-  - {name: full, epochs: 20}
+  - {name: encoder, epochs: 4}
+  - {name: full, epochs: 22}
