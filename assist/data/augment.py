@@ -59,12 +59,16 @@ def augment(
     bw, bh = base if base is not None else (2 * w, 2 * h)
     if cfg.flip and rng.random() < 0.5:
         rgb, labels = rgb[:, ::-1], labels[:, ::-1]
-    sh, sw = (rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0)) if cfg.scale else (1.0, 1.0)
-    nw, nh = max(w, round(bw * sw)), max(h, round(bh * sh))
-    rgb = cv2.resize(np.ascontiguousarray(rgb), (nw, nh), interpolation=cv2.INTER_AREA)
-    labels = cv2.resize(np.ascontiguousarray(labels), (nw, nh), interpolation=cv2.INTER_NEAREST)
-    x0, y0 = int(rng.integers(0, nw - w + 1)), int(rng.integers(0, nh - h + 1))
-    rgb, labels = rgb[y0 : y0 + h, x0 : x0 + w], labels[y0 : y0 + h, x0 : x0 + w]
+    if cfg.scale:  # rescale relative to the base, then a random crop (translation)
+        sh, sw = rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0)
+        nw, nh = max(w, round(bw * sw)), max(h, round(bh * sh))
+        rgb = cv2.resize(np.ascontiguousarray(rgb), (nw, nh), interpolation=cv2.INTER_AREA)
+        labels = cv2.resize(np.ascontiguousarray(labels), (nw, nh), interpolation=cv2.INTER_NEAREST)
+        x0, y0 = int(rng.integers(0, nw - w + 1)), int(rng.integers(0, nh - h + 1))
+        rgb, labels = rgb[y0 : y0 + h, x0 : x0 + w], labels[y0 : y0 + h, x0 : x0 + w]
+    else:  # without it, no translation either: the whole view at the crop size
+        rgb = cv2.resize(np.ascontiguousarray(rgb), (w, h), interpolation=cv2.INTER_AREA)
+        labels = cv2.resize(np.ascontiguousarray(labels), (w, h), interpolation=cv2.INTER_NEAREST)
     if cfg.rotate:
         angle = float(rng.uniform(-20.0, 20.0))
         m = cv2.getRotationMatrix2D(((w - 1) / 2, (h - 1) / 2), angle, 1.0)
