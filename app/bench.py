@@ -64,6 +64,8 @@ def bench_synth(frames: int) -> list[dict[str, Any]]:
 def run_bench(args: argparse.Namespace) -> int:
     if args.suite == "models":
         return run_models_suite(args)
+    if args.suite == "feedback":
+        return run_feedback_suite(args)
     where = _pin_one_core()
     print(f"assist bench --suite {args.suite}: {where}, {args.frames} frames per case")
     results = bench_synth(args.frames)
@@ -95,5 +97,37 @@ def run_models_suite(args: argparse.Namespace) -> int:
                 {"peak": peak, "threads": threads, "entries": entries_json(entries)}, indent=1
             )
         )
+        print(f"wrote {args.json}")
+    return 0
+
+
+def run_feedback_suite(args: argparse.Namespace) -> int:
+    from app.feedback_bench import run
+    from devices.profiles import profile_names
+
+    seeds = args.seeds or [11, 12, 13]
+    frames = args.frames if args.frames != 40 else 300
+    res = run(seeds, profile_names(), frames, (320, 240), args.profile)
+    print(
+        f"assist bench --suite feedback: {res['walks']} synthetic walks ({len(seeds)} seeds x every camera "
+        f"profile, {frames} frames each, 320x240), profile '{args.profile}', ground-truth masks"
+    )
+    frac = res["warned_fraction"]
+    print(
+        f"curbs and drop-offs warned >= 2.0 m before: {res['warned_2m_before']}/{res['approaches']}"
+        f" ({100 * frac:.1f} %)"
+        if frac is not None
+        else "no curb or drop-off approached"
+    )
+    print(f"false curb/drop-off warnings: {res['false_warnings_per_min']:.2f} per minute")
+    if res["direction_error_median_deg"] is not None:
+        print(
+            f"walkable direction vs the route 3 m ahead: median error {res['direction_error_median_deg']:.1f} deg"
+        )
+    print(
+        f"planner + scheduler: {res['ms_per_frame_median']:.2f} ms per frame median, p95 {res['ms_per_frame_p95']:.2f} ms"
+    )
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1))
         print(f"wrote {args.json}")
     return 0

@@ -690,7 +690,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="benchmarks, reported as numbers")
     p.add_argument(
-        "--suite", choices=("models", "synth"), default="models", help="what to measure [models]"
+        "--suite",
+        choices=("models", "synth", "feedback"),
+        default="models",
+        help="what to measure [models]",
     )
     p.add_argument("--models", nargs="+", help="models suite: which models [all]")
     p.add_argument(
@@ -705,7 +708,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--threads", type=int, help="models suite: threads for torch and onnxruntime [all cores]"
     )
-    p.add_argument("--frames", type=int, default=40, help="synth suite: frames timed per case [40]")
+    p.add_argument(
+        "--frames",
+        type=int,
+        default=40,
+        help="synth: frames timed per case [40]; feedback: frames per walk [300]",
+    )
+    p.add_argument("--seeds", nargs="+", type=int, help="feedback suite: walk seeds [11 12 13]")
+    p.add_argument(
+        "--profile", default="default", help="feedback suite: feedback profile [default]"
+    )
     p.add_argument("--json", help="also write the results as JSON to this file")
     p.set_defaults(fn=cmd_bench)
     return parser

@@ -1,0 +1,159 @@
+"""`assist bench --suite feedback`: the planner and cue scheduler against synthetic ground truth.
+
+Synthetic walks know every height step on the route (curbs, drop-offs, steps, each at a route
+distance) and the walker's route, so for each walk (seeds x camera profiles) it measures:
+- warnings: an approach to a curb or drop-off is warned in time when a curb/drop-off/step cue
+  came while the walker was at least 2.0 m before it (and at most warn_m + 2 m);
+- false warnings per minute: curb/drop-off cues with no such hazard within warn_m + 1 m ahead;
+- direction error: the planner's tracked bearing against the route's own direction 3 m ahead
+  (the ground-truth free path), median over frames where the planner found ground;
+- time: planner + scheduler per frame (ms), from the masks and depth to the cues.
+Masks come from the ground-truth labels, so this measures the feedback stage alone.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from devices.labels import load_label_set
+from devices.synthetic.camera import SyntheticCamera
+from feedback.planner import Tracker, plan
+from feedback.profile import load_feedback_profile
+from feedback.scheduler import Scheduler
+
+WARN_KINDS = ("curb", "dropoff")
+
+
+@dataclass
+class WalkResult:
+    profile: str
+    seed: int
+    approaches: int
+    warned: int
+    false_warnings: int
+    minutes: float
+    direction_errors: list[float]
+    ms: list[float]
+
+
+def _route_bearing(
+    cam: SyntheticCamera, pose: np.ndarray, s_m: float, ahead_m: float = 3.0
+) -> float | None:
+    route = cam.route
+    assert route is not None
+    k = min(int((s_m + ahead_m) / 0.02), len(route.xy) - 1)
+    target = route.xy[k] - pose[:2, 3]
+    fwd = pose[:2, 2]  # the optical axis projected on the ground
+    if np.linalg.norm(fwd) < 1e-6 or np.linalg.norm(target) < 0.5:
+        return None
+    ang = math.atan2(fwd[0] * target[1] - fwd[1] * target[0], fwd @ target)
+    return -math.degrees(ang)  # positive = to the right, like the planner's bearings
+
+
+def run_walk(
+    profile: str, seed: int, frames: int, size: tuple[int, int], feedback_profile: str
+) -> WalkResult:
+    labels = load_label_set("assist")
+    fp = load_feedback_profile(feedback_profile)
+    cam = SyntheticCamera(profile, seed=seed, frames=frames, width=size[0], height=size[1])
+    sched, tracker = Scheduler(fp), Tracker()
+    cues: list[tuple[float, str]] = []  # (route distance at the cue, kind)
+    errors: list[float] = []
+    ms: list[float] = []
+    s_first = s_last = 0.0
+    with cam:
+        assert cam.route is not None
+        hazards = [h for h in cam.route.hazards]
+        for f in cam:
+            s_m = float(f.meta["route_s_m"])  # type: ignore[arg-type]
+            s_first = s_first if f.index else s_m
+            s_last = s_m
+            assert f.labels is not None
+            t0 = time.perf_counter()
+            role = {
+                r: np.isin(f.labels, labels.role_ids(r))
+                for r in ("traversable", "curb", "obstacle")
+            }
+            scene = plan(
+                f.depth,
+                f.intrinsics,
+                role["traversable"],
+                role["curb"],
+                role["obstacle"],
+                f.labels == labels.id_of("road"),
+                f.imu.gravity if f.imu else None,
+            )
+            if scene.ok:
+                scene.best_bearing_deg = tracker.update(scene)
+            new = sched.update(f.t_s, f.index, scene)
+            ms.append(1000 * (time.perf_counter() - t0))
+            cues += [(s_m, c.kind) for c in new if c.kind in (*WARN_KINDS, "step")]
+            truth = _route_bearing(cam, f.meta["pose"], s_m)  # type: ignore[arg-type]
+            if truth is not None and scene.best_bearing_deg is not None:
+                errors.append(abs(scene.best_bearing_deg - truth))
+    # approaches: hazards the walker reached after having seen at least 2 m of approach
+    approach = [h for h in hazards if s_first + 2.0 <= h.s_m <= s_last]
+    warned = sum(
+        any(h.s_m - (fp.warn_m + 2.0) <= s <= h.s_m - 2.0 for s, _k in cues) for h in approach
+    )
+    false = sum(
+        not any(0.0 <= h.s_m - s <= fp.warn_m + 1.0 for h in hazards)
+        for s, k in cues
+        if k in WARN_KINDS
+    )
+    minutes = frames / cam.fps / 60.0
+    return WalkResult(profile, seed, len(approach), warned, false, minutes, errors, ms)
+
+
+def run(
+    seeds: list[int],
+    profiles: list[str],
+    frames: int,
+    size: tuple[int, int],
+    feedback_profile: str,
+    progress: bool = True,
+) -> dict[str, Any]:
+    results = []
+    cases = [(p, s) for s in seeds for p in profiles]
+    for p, s in tqdm(cases, desc="feedback bench", unit="walk", disable=not progress):
+        results.append(run_walk(p, s, frames, size, feedback_profile))
+    approaches = sum(r.approaches for r in results)
+    warned = sum(r.warned for r in results)
+    minutes = sum(r.minutes for r in results)
+    errors = [e for r in results for e in r.direction_errors]
+    ms = [m for r in results for m in r.ms]
+    return {
+        "walks": len(results),
+        "frames_per_walk": frames,
+        "size": list(size),
+        "feedback_profile": feedback_profile,
+        "approaches": approaches,
+        "warned_2m_before": warned,
+        "warned_fraction": warned / approaches if approaches else None,
+        "false_warnings_per_min": sum(r.false_warnings for r in results) / minutes
+        if minutes
+        else None,
+        "direction_error_median_deg": statistics.median(errors) if errors else None,
+        "ms_per_frame_median": statistics.median(ms) if ms else None,
+        "ms_per_frame_p95": float(np.percentile(ms, 95)) if ms else None,
+        "per_walk": [
+            {
+                "profile": r.profile,
+                "seed": r.seed,
+                "approaches": r.approaches,
+                "warned": r.warned,
+                "false_warnings": r.false_warnings,
+                "direction_error_median_deg": statistics.median(r.direction_errors)
+                if r.direction_errors
+                else None,
+            }
+            for r in results
+        ],
+    }
