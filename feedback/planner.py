@@ -143,9 +143,9 @@ def plan(
     curb_cells = np.zeros((n_f, n_x), bool)
     road_cells = np.zeros((n_f, n_x), bool)
     free[iz[ground_px], ix[ground_px]] = True
-    occ_count = np.zeros((n_f, n_x), np.int32)
-    np.add.at(occ_count, (iz[obst_px], ix[obst_px]), 1)
-    occ = occ_count >= cfg.min_points
+    size = n_f * n_x
+    occ_flat = np.bincount(iz[obst_px] * n_x + ix[obst_px], minlength=size)
+    occ = (occ_flat >= cfg.min_points).reshape(n_f, n_x)
     if curb is not None:
         cp = inside & curb
         curb_cells[iz[cp], ix[cp]] = True
@@ -153,45 +153,45 @@ def plan(
         rp = ground_px & road
         road_cells[iz[rp], ix[rp]] = True
     # ground height per cell (mean over seen ground-ish points) for step detection
-    hsum = np.zeros((n_f, n_x))
-    hcnt = np.zeros((n_f, n_x))
-    np.add.at(hsum, (iz[seen_ground], ix[seen_ground]), hgt[seen_ground])
-    np.add.at(hcnt, (iz[seen_ground], ix[seen_ground]), 1)
+    flat = iz[seen_ground] * n_x + ix[seen_ground]
+    hsum = np.bincount(flat, weights=hgt[seen_ground], minlength=size).reshape(n_f, n_x)
+    hcnt = np.bincount(flat, minlength=size).reshape(n_f, n_x)
     with np.errstate(invalid="ignore", divide="ignore"):
         hcell = np.where(hcnt > 0, hsum / hcnt, np.nan)
     free &= ~occ
-    # polar free space along rays from the walker's feet (grid origin: x = 0, f = 0)
+    # polar free space along rays from the walker's feet (grid origin: x = 0, f = 0), all bearings
+    # at once. The camera never sees its own feet: unseen cells before the first seen one are
+    # free. Farther out pixel rows thin out, so a short unseen gap between seen free cells is
+    # sampling, not an obstacle: a ray stops at an occupied or curb cell, at the grid's edge, or
+    # at an unseen gap longer than max(0.3 m, 10 % of the distance).
     steps = np.arange(cfg.cell_m, cfg.max_range_m, cfg.cell_m / 2)
-    free_m = np.zeros(len(bearings))
-    road_share = np.zeros(len(bearings))
-    curb_cross = np.zeros(len(bearings), bool)
-    for b, ang in enumerate(np.radians(bearings)):
-        cx = np.floor((steps * math.sin(ang) + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
-        cz = np.floor(steps * math.cos(ang) / cfg.cell_m).astype(np.int64)
-        ok = (cx >= 0) & (cx < n_x) & (cz < n_f)
-        cx, cz = cx[ok], cz[ok]
-        # the camera never sees its own feet (unseen cells before the first seen one are free);
-        # farther out, pixel rows thin out, so a short unseen gap between seen free cells is
-        # sampling, not an obstacle: the walk stops at an occupied or curb cell, or at an unseen
-        # gap longer than max(0.3 m, 10 % of the distance)
-        seen = free[cz, cx] | occ[cz, cx]
-        first = int(np.argmax(seen)) if seen.any() else len(seen)
-        stop, gap = len(cz), 0
-        last_free = -1
-        for k in range(first, len(cz)):
-            if occ[cz[k], cx[k]] or curb_cells[cz[k], cx[k]]:
-                stop = k
-                break
-            if free[cz[k], cx[k]]:
-                gap, last_free = 0, k
-                continue
-            gap += 1
-            if gap * cfg.cell_m / 2 > max(0.3, 0.1 * steps[k]):
-                stop = last_free + 1
-                break
-        free_m[b] = steps[stop - 1] if stop > 0 else 0.0
-        curb_cross[b] = bool(curb_cells[cz, cx][: stop + 2].any())
-        road_share[b] = float(road_cells[cz[:stop], cx[:stop]].mean()) if stop > 0 else 0.0
+    ang = np.radians(bearings)[:, None]
+    cx = np.floor((steps[None] * np.sin(ang) + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
+    cz = np.floor(steps[None] * np.cos(ang) / cfg.cell_m).astype(np.int64)
+    inb = (cx >= 0) & (cx < n_x) & (cz >= 0) & (cz < n_f)
+    cxc, czc = np.clip(cx, 0, n_x - 1), np.clip(cz, 0, n_f - 1)
+    fr = free[czc, cxc] & inb
+    oc = occ[czc, cxc] & inb
+    rd = road_cells[czc, cxc] & inb
+    n_s = len(steps)
+    k = np.broadcast_to(np.arange(n_s), fr.shape)
+    seen = fr | oc
+    first = np.where(seen.any(axis=1), seen.argmax(axis=1), n_s)[:, None]
+    after = k >= first
+    hard = (oc | (curb_cells[czc, cxc] & inb) | ~inb) & after
+    last_free = np.maximum.accumulate(np.where(fr | ~after, k, -1), axis=1)
+    long_gap = (
+        after & ~fr & ((k - last_free) * (cfg.cell_m / 2) > np.maximum(0.3, 0.1 * steps[None]))
+    )
+    rows = np.arange(len(bearings))
+    stop_hard = np.where(hard.any(axis=1), hard.argmax(axis=1), n_s)
+    gap_at = np.where(long_gap.any(axis=1), long_gap.argmax(axis=1), n_s)
+    stop_gap = np.where(gap_at < n_s, last_free[rows, np.minimum(gap_at, n_s - 1)] + 1, n_s)
+    stop = np.minimum(stop_hard, stop_gap)
+    free_m = np.where(stop > 0, steps[np.maximum(stop - 1, 0)], 0.0)
+    road_share = np.where(
+        stop > 0, (rd & (k < stop[:, None])).sum(axis=1) / np.maximum(stop, 1), 0.0
+    )
     score = (
         np.minimum(free_m, cfg.enough_m)
         - cfg.turn_cost_m_per_deg * np.abs(bearings)

@@ -63,25 +63,24 @@ def ransac_plane(
     if len(points) < 50:
         return None
     rng = np.random.default_rng(params.seed)
-    best_n, best_d, best_count = None, 0.0, -1
-    cos_max = np.cos(np.radians(params.max_tilt_deg))
-    for _ in range(params.iterations):
-        a, b, c = points[rng.choice(len(points), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        norm = np.linalg.norm(n)
-        if norm < 1e-9:
-            continue
-        n = n / norm
-        if up is not None:
-            if abs(n @ up) < cos_max:
-                continue
-            n = n if n @ up > 0 else -n
-        d = float(n @ a)
-        count = int(np.count_nonzero(np.abs(points @ n - d) < params.inlier_m))
-        if count > best_count:
-            best_n, best_d, best_count = n, d, count
-    if best_n is None:
+    # all hypotheses at once: normals of random point triples, scored by one matrix product
+    tri = points[rng.integers(0, len(points), size=(params.iterations, 3))]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(normals, axis=1)
+    ok = norm > 1e-9
+    normals = normals[ok] / norm[ok, None]
+    base = tri[ok, 0]
+    if up is not None:
+        cos = normals @ up
+        keep = np.abs(cos) >= np.cos(np.radians(params.max_tilt_deg))
+        normals = normals[keep] * np.sign(cos[keep])[:, None]
+        base = base[keep]
+    if len(normals) == 0:
         return None
+    d = np.einsum("ij,ij->i", normals, base)
+    counts = (np.abs(points @ normals.T - d) < params.inlier_m).sum(axis=0)
+    j = int(np.argmax(counts))
+    best_n, best_d = normals[j], float(d[j])
     inl = points[np.abs(points @ best_n - best_d) < params.inlier_m]
     n, d = _fit_lsq(inl)
     ref = up if up is not None else best_n
