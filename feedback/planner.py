@@ -237,31 +237,30 @@ def _hazards(
     # largest difference, and the edge is the last seen cell before the height starts to change
     h = hcell[:, band]
     near_cells, far_cells = round(0.2 / cfg.cell_m), max(round(0.5 / cfg.cell_m), 1)
-    for col in range(h.shape[1]):
+    # first row per column whose seen cells 0.2-0.5 m further on differ by a step (vectorised)
+    padded = np.vstack([h, np.full((far_cells + 1, h.shape[1]), np.nan)])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, far_cells - near_cells + 1, axis=0)
+    windows = windows[near_cells : near_cells + h.shape[0]]  # rows i + near .. i + far
+    rise = np.abs(windows - h[:, :, None])
+    big = np.where(np.isnan(rise), 0.0, rise).max(axis=2) >= cfg.step_m
+    trigger = np.isfinite(h) & big
+    for col in np.nonzero(trigger.any(axis=0))[0]:
         colh = h[:, col]
+        i = int(np.argmax(trigger[:, col]))
         idx = np.nonzero(np.isfinite(colh))[0]
-        for a, i in enumerate(idx):
-            later = idx[a + 1 :]
-            later = later[(later - i >= near_cells) & (later - i <= far_cells)]
-            if len(later) == 0:
-                continue
-            diffs = colh[later] - colh[i]
-            step = float(diffs[int(np.argmax(np.abs(diffs)))])
-            if abs(step) < cfg.step_m:
-                continue
-            rest = idx[a + 1 :]
-            changed = rest[np.abs(colh[rest] - colh[i]) >= cfg.step_m / 2]
-            edge = int(idx[np.searchsorted(idx, changed[0]) - 1]) if len(changed) else int(i)
-            # the full rise is measured beyond the edge (past any curb-face cells)
-            beyond = idx[(idx > edge) & (idx <= edge + far_cells + 3)]
-            if len(beyond):
-                rise = colh[beyond] - colh[i]
-                step = float(rise[int(np.argmax(np.abs(rise)))])
-            d, bearing = _cell_polar(cfg, np.array([edge]), np.array([col + band.start]))
-            out.append(
-                Hazard("dropoff" if step < 0 else "step", float(d[0]), float(bearing[0]), step)
-            )
-            break
+        rest = idx[idx > i]
+        changed = rest[np.abs(colh[rest] - colh[i]) >= cfg.step_m / 2]
+        edge = int(idx[np.searchsorted(idx, changed[0]) - 1]) if len(changed) else i
+        # the full rise is measured beyond the edge (past any curb-face cells)
+        beyond = idx[(idx > edge) & (idx <= edge + far_cells + 3)]
+        if len(beyond) == 0:
+            continue
+        diffs = colh[beyond] - colh[i]
+        step = float(diffs[int(np.argmax(np.abs(diffs)))])
+        if abs(step) < cfg.step_m:
+            continue
+        d, bearing = _cell_polar(cfg, np.array([edge]), np.array([col + band.start]))
+        out.append(Hazard("dropoff" if step < 0 else "step", float(d[0]), float(bearing[0]), step))
     # obstacles and curbs: the nearest cell; steps: robust over the corridor columns that saw
     # one (median distance and height), so a column that only caught a curb face does not speak
     # for the whole step
