@@ -459,7 +459,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     import numpy as np
     import torch
 
-    from assist.export import export_onnx, load_checkpoint
+    from assist.export import export_onnx, load_checkpoint, quantize_int8
     from assist.runtime import Segmenter
 
     ckpt = load_checkpoint(args.checkpoint)
@@ -470,13 +470,34 @@ def cmd_export(args: argparse.Namespace) -> int:
     x = np.random.default_rng(0).standard_normal((1, 3, meta.height, meta.width)).astype(np.float32)
     with torch.inference_mode():
         ref = ckpt.model(torch.from_numpy(x)).numpy()
-    got = Segmenter(out).logits(x)
+    seg = Segmenter(out)
+    got = seg.logits(x)
     err = float(np.abs(got - ref).max())
     ok = bool(np.all(np.abs(got - ref) <= 1e-5 + 1e-3 * np.abs(ref)))
     print(
         f"wrote {out}: {meta.model}, {meta.width}x{meta.height}, {len(meta.label_set.classes)} classes "
         f"({meta.label_set.name}); onnxruntime vs torch max |diff| {err:.2e} ({'ok' if ok else 'OUT OF TOLERANCE'})"
     )
+    if args.int8:
+        import cv2
+
+        from app.segment import find_images
+
+        if not args.calibration:
+            raise ConfigError(
+                "--int8 needs --calibration DIR (images like the ones the model will see)"
+            )
+        images = find_images(args.calibration)[: args.calibration_images]
+        batches = []
+        for p in images:
+            bgr = cv2.imread(str(p), cv2.IMREAD_COLOR)
+            if bgr is not None:
+                batches.append(seg.preprocess(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)))
+        q = Path(args.out).with_name(Path(args.out).stem + "-int8.onnx")
+        quantize_int8(out, q, batches)
+        print(
+            f"wrote {q}: static int8 (QDQ, per-channel weights), calibrated on {len(batches)} images"
+        )
     return 0 if ok else 1
 
 
@@ -676,6 +697,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("checkpoint", help="checkpoint written by assist train (.pt)")
     p.add_argument("--out", required=True, help="ONNX file to write")
     p.add_argument("--size", type=_size, help="input size WIDTHxHEIGHT [the checkpoint's]")
+    p.add_argument(
+        "--int8", action="store_true", help="also write OUT-int8.onnx, statically quantised"
+    )
+    p.add_argument(
+        "--calibration", nargs="+", help="--int8: image files or folders to calibrate on"
+    )
+    p.add_argument(
+        "--calibration-images", type=int, default=32, help="--int8: at most this many images [32]"
+    )
     p.set_defaults(fn=cmd_export)
 
     p = sub.add_parser(
