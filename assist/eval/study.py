@@ -169,7 +169,7 @@ def _report(
     lines = [
         "# Cross-camera robustness study (synthetic route)",
         "",
-        f"One route (seed {seed}, {frames} frames, every {every}th evaluated, {size[0]}x{size[1]}) rendered through "
+        f"One route (seed {seed}, {frames} frames, one in {every} evaluated, {size[0]}x{size[1]}) rendered through "
         "the four cameras of the ERF-PSPNet paper's Table 1. Depth baselines use each camera's own depth; "
         "for the smart glasses their sparse depth is hole-filled first, as in the paper.",
         "",
