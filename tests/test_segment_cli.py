@@ -106,10 +106,27 @@ def test_export_int8_calibrated_on_images(tmp_path: Path, checkpoint: Path, caps
     rng = np.random.default_rng(1)
     for k in range(3):
         cv2.imwrite(str(images / f"{k}.png"), rng.integers(0, 255, (72, 96, 3), dtype=np.uint8))
-    assert main(["export", str(checkpoint), "--out", str(tmp_path / "m.onnx"), "--int8", "--calibration", str(images)]) == 0
+    assert (
+        main(
+            [
+                "export",
+                str(checkpoint),
+                "--out",
+                str(tmp_path / "m.onnx"),
+                "--int8",
+                "--calibration",
+                str(images),
+            ]
+        )
+        == 0
+    )
     assert "calibrated on 3 images" in capsys.readouterr().out
     from assist.runtime import Segmenter
 
     q = Segmenter(tmp_path / "m-int8.onnx")
-    assert q.meta.model == "enet" and q.segment_image(np.zeros((72, 96, 3), np.uint8)).classes.shape == (72, 96)
-    assert main(["export", str(checkpoint), "--out", str(tmp_path / "n.onnx"), "--int8"]) == 2  # no calibration
+    assert q.meta.model == "enet" and q.segment_image(
+        np.zeros((72, 96, 3), np.uint8)
+    ).classes.shape == (72, 96)
+    assert (
+        main(["export", str(checkpoint), "--out", str(tmp_path / "n.onnx"), "--int8"]) == 2
+    )  # no calibration
