@@ -9,12 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
 from config import CONFIG_DIR
-from devices.schema import ConfigError, load_yaml, spec
+from devices.schema import ConfigError, load_yaml, shipped_path, spec
 
 ROLES = ("traversable", "curb", "obstacle", "other", "ignore")
 
@@ -101,10 +100,4 @@ class LabelSet:
 @lru_cache(maxsize=16)
 def load_label_set(name_or_path: str = "assist") -> LabelSet:
     """A shipped label set by name (config/labels/NAME.yaml) or a YAML path."""
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = CONFIG_DIR / "labels" / f"{name_or_path}.yaml"
-        if not path.exists():
-            known = sorted(p.stem for p in (CONFIG_DIR / "labels").glob("*.yaml"))
-            raise ConfigError(f"unknown label set '{name_or_path}'; shipped sets: {known}")
-    return load_yaml(path, LabelSet)
+    return load_yaml(shipped_path(name_or_path, CONFIG_DIR / "labels", "label set"), LabelSet)

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 
 from config import CONFIG_DIR
 from devices.frame import Intrinsics
-from devices.schema import ConfigError, load_yaml, spec
+from devices.schema import load_yaml, shipped_path, spec
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,11 +105,6 @@ def profile_names() -> list[str]:
 @lru_cache(maxsize=32)
 def load_profile(name_or_path: str) -> CameraProfile:
     """A shipped profile by name (config/cameras/NAME.yaml) or a YAML path."""
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = CONFIG_DIR / "cameras" / f"{name_or_path}.yaml"
-        if not path.exists():
-            raise ConfigError(
-                f"unknown camera profile '{name_or_path}'; shipped profiles: {profile_names()}"
-            )
-    return load_yaml(path, CameraProfile)
+    return load_yaml(
+        shipped_path(name_or_path, CONFIG_DIR / "cameras", "camera profile"), CameraProfile
+    )

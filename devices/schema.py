@@ -88,6 +88,18 @@ def load_yaml(path: Path | str, cls: type[T]) -> T:
     return from_dict(cls, data if data is not None else {}, str(path))
 
 
+def shipped_path(name_or_path: str, folder: Path, what: str) -> Path:
+    """A YAML path as given, or the shipped `folder/NAME.yaml`; an unknown name lists the known."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        return path
+    path = folder / f"{name_or_path}.yaml"
+    if not path.exists():
+        known = sorted(p.stem for p in folder.glob("*.yaml"))
+        raise ConfigError(f"unknown {what} '{name_or_path}'; shipped: {', '.join(known)}")
+    return path
+
+
 def to_dict(obj: Any) -> Any:
     """A dataclass as plain YAML-ready values (tuples become lists)."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):

@@ -8,10 +8,9 @@ ear balance and haptic intensity. A bad field names itself, its value and the al
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 from config import CONFIG_DIR
-from devices.schema import ConfigError, load_yaml, spec
+from devices.schema import ConfigError, load_yaml, shipped_path, spec
 
 PRESETS = ("default", "beginner", "expert", "haptic-only", "quiet")
 
@@ -84,10 +83,6 @@ class FeedbackProfile:
 
 def load_feedback_profile(name_or_path: str) -> FeedbackProfile:
     """A preset by name (config/profiles/NAME.yaml) or a YAML path."""
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = CONFIG_DIR / "profiles" / f"{name_or_path}.yaml"
-        if not path.exists():
-            known = sorted(p.stem for p in (CONFIG_DIR / "profiles").glob("*.yaml"))
-            raise ConfigError(f"unknown feedback profile '{name_or_path}'; presets: {known}")
-    return load_yaml(path, FeedbackProfile)
+    return load_yaml(
+        shipped_path(name_or_path, CONFIG_DIR / "profiles", "feedback profile"), FeedbackProfile
+    )

@@ -69,7 +69,7 @@ def test_wrong_type_and_bad_choice(tmp_path: Path) -> None:
 
 
 def test_unknown_profile_lists_the_shipped_ones() -> None:
-    with pytest.raises(ConfigError, match=r"shipped profiles: .*d435"):
+    with pytest.raises(ConfigError, match=r"unknown camera profile .kinect.; shipped: .*d435"):
         load_profile("kinect")
 
 
