@@ -36,8 +36,10 @@ class PlannerConfig:
     bin_deg: float = spec(default=5.0, range=(1.0, 15.0), unit="deg")
     # Top-down grid cell size.
     cell_m: float = spec(default=0.1, range=(0.02, 0.5), unit="m")
+    # Use every n-th pixel in each direction (the grid's 10 cm cells need no more).
+    stride: int = spec(default=2, range=(1, 8))
     # A cell is occupied only with at least this many obstacle points (stereo speckle is single pixels).
-    min_points: int = spec(default=4, range=(1, 1000))
+    min_points: int = spec(default=2, range=(1, 1000))
     # Farthest distance considered.
     max_range_m: float = spec(default=8.0, range=(1.0, 30.0), unit="m")
     # Half of the walking corridor (body half-width plus margin).
@@ -105,6 +107,14 @@ def plan(
 ) -> Scene:
     """One frame. depth: float32 HxW metres (NaN invalid); masks: bool HxW."""
     cfg = cfg or PlannerConfig()
+    if cfg.stride > 1:  # sample pixels (s*u, s*v) exactly: intrinsics divided by the stride
+        s = cfg.stride
+        depth = depth[::s, ::s]
+        K = Intrinsics(depth.shape[1], depth.shape[0], K.fx / s, K.fy / s, K.cx / s, K.cy / s)
+        traversable = traversable[::s, ::s]
+        curb = None if curb is None else curb[::s, ::s]
+        obstacle = None if obstacle is None else obstacle[::s, ::s]
+        road = None if road is None else road[::s, ::s]
     bearings = np.arange(-cfg.field_deg + cfg.bin_deg / 2, cfg.field_deg, cfg.bin_deg)
     none = Scene(False, None, bearings, np.zeros(len(bearings)), None, [], 0.0, True)
     pts = np.nan_to_num(K.backproject(depth).astype(np.float64), nan=0.0)
