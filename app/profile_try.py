@@ -3,7 +3,7 @@
 `try` replays a walk through the planner, the cue scheduler and the renderers with one profile,
 and writes what the pedestrian would have got: `cues.jsonl` (the cue timeline), `audio.wav`
 (the stereo mix: sonification and speech), `overlay.mp4` (masks, walkable direction, cue
-captions) and `stats.json` (cues per minute, each warning's lead distance and time, the longest
+captions), `haptics.jsonl` (vibration pulses, when the profile uses haptics) and `stats.json` (cues per minute, each warning's lead distance and time, the longest
 silence). Masks come from `--model`, else from the walk's ground-truth labels, else from the
 default model.
 """
@@ -24,11 +24,13 @@ from app.viewer import depth_image
 from devices.labels import load_label_set
 from devices.replay import open_recording
 from feedback.audio import RATE, Mixer, earcon, tone
+from feedback.haptics import RecordingSink, pulses_for
 from feedback.planner import Tracker, plan
 from feedback.profile import FeedbackProfile
 from feedback.scheduler import Cue, Scheduler
 
 ASSUMED_SPEED_M_S = 1.2
+HAPTIC_MOTORS = 8  # a belt of 8 motors, motor 0 ahead
 
 
 @dataclass
@@ -75,6 +77,7 @@ def try_profile(
     if truth.exists():
         speed = float(json.loads(truth.read_text()).get("walking_speed_m_s", speed))
     sched, tracker, mixer = Scheduler(profile), Tracker(), Mixer(profile.volume_db, profile.balance)
+    haptics = RecordingSink()
     n = len(rec) if frames is None else min(frames, len(rec))
     t0 = rec.t_ns[0]
     cues: list[Cue] = []
@@ -95,6 +98,9 @@ def try_profile(
         new = sched.update(t, k, scene)
         cues += new
         for c in new:
+            if profile.modalities.haptics:
+                for pulse in pulses_for(c, HAPTIC_MOTORS, profile.haptic_intensity):
+                    haptics.send(pulse)
             if profile.modalities.sound and c.kind in ("curb", "dropoff"):
                 step = -1.0 if c.kind == "dropoff" else 1.0
                 mixer.add_mono(t, earcon(c.kind, step), c.bearing_deg, 0.0)
@@ -139,6 +145,8 @@ def try_profile(
     if writer is not None:
         writer.release()
     (out / "cues.jsonl").write_text("".join(c.to_json() + "\n" for c in cues))
+    if profile.modalities.haptics:
+        (out / "haptics.jsonl").write_text(haptics.to_jsonl())
     mixer.write_wav(str(out / "audio.wav"), duration + 0.5)
     stats = _stats(cues, duration, speed, profile)
     (out / "stats.json").write_text(json.dumps(stats, indent=1))

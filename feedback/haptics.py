@@ -1,0 +1,125 @@
+"""Vibration for the pedestrian: a pattern per cue on an N-motor belt (or any motor array).
+
+Motors are spread evenly around the body, motor 0 straight ahead, indices increasing clockwise
+(to the right). A cue drives the motor nearest its bearing with a pattern that says what it is:
+direction one short pulse; curb two pulses; drop-off three quick pulses; obstacle a buzz whose
+pulses shorten with proximity; stop and lost every motor (a long pulse, a slow double).
+
+Sinks: `RecordingSink` keeps the pulses (tests, `assist profile try`); `SerialSink` writes one
+line per pulse, `M<motor>:<intensity 0-255>:<duration ms>\\n`, to a microcontroller's serial
+port (pyserial, or any writable stream); `BeltSink` drives a feelSpace naviBelt through
+`pybelt` (`BeltController.vibrate_at_angle`), an optional extra.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from typing import IO, Any, Protocol
+
+from feedback.scheduler import Cue
+
+
+@dataclass
+class Pulse:
+    t_s: float
+    motor: int
+    intensity: float  # 0-1
+    duration_s: float
+
+
+class Sink(Protocol):
+    def send(self, pulse: Pulse) -> None: ...
+
+
+@dataclass
+class RecordingSink:
+    pulses: list[Pulse] = field(default_factory=list)
+
+    def send(self, pulse: Pulse) -> None:
+        self.pulses.append(pulse)
+
+    def to_jsonl(self) -> str:
+        return "".join(
+            json.dumps(
+                {k: round(v, 3) if isinstance(v, float) else v for k, v in asdict(p).items()}
+            )
+            + "\n"
+            for p in self.pulses
+        )
+
+
+class SerialSink:
+    """One ASCII line per pulse to a serial port or stream (`M3:180:200`)."""
+
+    def __init__(self, port: IO[bytes] | str, baudrate: int = 115200) -> None:
+        if isinstance(port, str):
+            try:
+                import serial
+            except ImportError:
+                raise RuntimeError(
+                    "the serial haptics sink needs pyserial: pip install pyserial"
+                ) from None
+            self.stream: Any = serial.Serial(port, baudrate=baudrate, timeout=0.1)
+        else:
+            self.stream = port
+
+    def send(self, pulse: Pulse) -> None:
+        line = f"M{pulse.motor}:{round(255 * max(0.0, min(1.0, pulse.intensity)))}:{round(1000 * pulse.duration_s)}\n"
+        self.stream.write(line.encode("ascii"))
+
+
+class BeltSink:
+    """The feelSpace naviBelt through pybelt; motors map to angles around the belt."""
+
+    def __init__(self, controller: Any, motors: int) -> None:
+        self.belt = controller
+        self.motors = motors
+
+    @classmethod
+    def connect(cls, motors: int = 16) -> BeltSink:
+        try:
+            from pybelt.belt_controller import BeltController
+        except ImportError:
+            raise RuntimeError("the naviBelt sink needs pybelt: pip install pybelt") from None
+        belt = BeltController()
+        belt.connect()
+        return cls(belt, motors)
+
+    def send(self, pulse: Pulse) -> None:
+        angle = (360.0 * pulse.motor / self.motors) % 360.0
+        self.belt.vibrate_at_angle(angle, channel_index=1, intensity=round(100 * pulse.intensity))
+
+
+def motor_for(bearing_deg: float, motors: int) -> int:
+    return round((bearing_deg % 360.0) / (360.0 / motors)) % motors
+
+
+PATTERNS = {  # (count, on seconds, gap seconds)
+    "direction": (1, 0.15, 0.0),
+    "curb": (2, 0.15, 0.1),
+    "dropoff": (3, 0.08, 0.06),
+    "stop": (1, 0.6, 0.0),
+    "lost": (2, 0.4, 0.3),
+    "info": (1, 0.1, 0.0),
+}
+
+
+def pulses_for(cue: Cue, motors: int, intensity: float) -> list[Pulse]:
+    """The pulses that announce one cue."""
+    if cue.kind == "obstacle":
+        near = max(0.2, min(1.0, (cue.distance_m or 3.0) / 3.0))
+        count, on, gap = 3, 0.12 * near, 0.08 * near
+    else:
+        count, on, gap = PATTERNS[cue.kind]
+    every = cue.kind in ("stop", "lost")
+    which = (
+        list(range(motors))
+        if every or cue.bearing_deg is None
+        else [motor_for(cue.bearing_deg, motors)]
+    )
+    out = []
+    for k in range(count):
+        t = cue.t_s + k * (on + gap)
+        out += [Pulse(t, m, intensity, on) for m in which]
+    return out
