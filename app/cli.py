@@ -266,9 +266,10 @@ def _model_methods(paths: list[str], threads: int | None) -> list[Method]:
             from assist.export import export_onnx, load_checkpoint
 
             ck = load_checkpoint(p)
-            onnx_path = Path(tempfile.mkdtemp()) / f"{Path(p).stem}.onnx"
-            export_onnx(ck.model, ck.meta, onnx_path)
-            methods.append(ModelMethod(onnx_path, name=Path(p).stem, threads=threads))
+            with tempfile.TemporaryDirectory() as tmp:  # onnxruntime holds the model in memory
+                onnx_path = Path(tmp) / f"{Path(p).stem}.onnx"
+                export_onnx(ck.model, ck.meta, onnx_path)
+                methods.append(ModelMethod(onnx_path, name=Path(p).stem, threads=threads))
         else:
             methods.append(ModelMethod(p, threads=threads))
     return methods

@@ -70,7 +70,7 @@ def run_walk(
     s_first = s_last = 0.0
     with cam:
         assert cam.route is not None
-        hazards = [h for h in cam.route.hazards]
+        hazards = list(cam.route.hazards)
         for f in cam:
             s_m = float(f.meta["route_s_m"])  # type: ignore[arg-type]
             s_first = s_first if f.index else s_m

@@ -218,14 +218,7 @@ class McapWalk:
             meta = WalkMeta(
                 format=FORMAT,
                 camera=CameraInfo(profile="unknown"),
-                intrinsics=IntrinsicsMeta(
-                    width=intr.width,
-                    height=intr.height,
-                    fx=intr.fx,
-                    fy=intr.fy,
-                    cx=intr.cx,
-                    cy=intr.cy,
-                ),
+                intrinsics=IntrinsicsMeta.of(intr),
                 fps=fps,
                 frames=len(stamps),
                 labels=None,

@@ -60,6 +60,10 @@ class IntrinsicsMeta:
     cx: float = spec(unit="px")
     cy: float = spec(unit="px")
 
+    @classmethod
+    def of(cls, i: Intrinsics) -> IntrinsicsMeta:
+        return cls(width=i.width, height=i.height, fx=i.fx, fy=i.fy, cx=i.cx, cy=i.cy)
+
 
 @dataclass(kw_only=True)
 class DepthMeta:
@@ -163,13 +167,10 @@ class WalkWriter:
             raise WalkError(
                 f"{self.path}: folder exists and is not empty; choose a new --out or pass --overwrite"
             )
-        i = intrinsics
         self.meta = WalkMeta(
             format=FORMAT,
             camera=camera,
-            intrinsics=IntrinsicsMeta(
-                width=i.width, height=i.height, fx=i.fx, fy=i.fy, cx=i.cx, cy=i.cy
-            ),
+            intrinsics=IntrinsicsMeta.of(intrinsics),
             fps=float(fps),
             frames=0,
             color_format=color_format,

@@ -129,9 +129,6 @@ class World:
                 z = np.where(inside, c.a * x + c.b * y + c.c, z)
         return z
 
-    def on_sidewalk(self, x: np.ndarray) -> np.ndarray:
-        return np.abs(np.asarray(x)) >= self.params.road_w / 2.0
-
     def solid_from(self, start: int, center: tuple[float, float, float]) -> None:
         """Mark polygons added since `start` as one closed solid; orient normals outwards."""
         c = np.asarray(center, float)
@@ -613,7 +610,7 @@ def _furniture(
 ) -> None:
     """Poles, trees, bollards, bins, benches, barriers and pedestrians on one sidewalk block."""
     p = world.params
-    half, W, h = p.road_w / 2.0, p.sidewalk_w, p.curb_h
+    half, W = p.road_w / 2.0, p.sidewalk_w
 
     def xw(u: float) -> float:
         return s * (half + u)
@@ -806,7 +803,6 @@ def _furniture(
             )
         )
         _person(world, rng, xw(u), y, top(xw(u), y))
-    del h
 
 
 def _person(world: World, rng: np.random.Generator, x: float, y: float, z0: float) -> None:
