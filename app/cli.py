@@ -398,6 +398,12 @@ def cmd_profile_try(args: argparse.Namespace) -> int:
         f"longest silence {s['longest_silence_s']:.1f} s, {len(s['warnings'])} warnings; "
         f"wrote cues.jsonl, audio.wav, overlay.mp4, stats.json to {args.out}"
     )
+    if args.play:
+        from app.profile_try import play_wav
+
+        why = play_wav(Path(args.out) / "audio.wav")
+        if why:
+            print(f"notice: {why}", file=sys.stderr)
     return 0
 
 
@@ -667,6 +673,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--model", help="ONNX model for the masks [the walk's labels, else the default model]"
     )
     p.add_argument("--frames", type=int, help="only the first N frames")
+    p.add_argument(
+        "--play", action="store_true", help="then play audio.wav on the sound card (if any)"
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_profile_try)
     p = psub.add_parser("diff", help="compare two profiles on one walk")

@@ -23,14 +23,14 @@ from tqdm import tqdm
 from app.viewer import depth_image
 from devices.labels import load_label_set
 from devices.replay import open_recording
-from feedback.audio import RATE, Mixer, earcon, tone
-from feedback.haptics import RecordingSink, pulses_for
+from feedback.audio import RATE, Mixer
+from feedback.haptics import RecordingSink
 from feedback.planner import Tracker, plan
 from feedback.profile import FeedbackProfile
+from feedback.render import CueRenderer
 from feedback.scheduler import Cue, Scheduler
 
 ASSUMED_SPEED_M_S = 1.2
-HAPTIC_MOTORS = 8  # a belt of 8 motors, motor 0 ahead
 
 
 @dataclass
@@ -78,12 +78,12 @@ def try_profile(
         speed = float(json.loads(truth.read_text()).get("walking_speed_m_s", speed))
     sched, tracker, mixer = Scheduler(profile), Tracker(), Mixer(profile.volume_db, profile.balance)
     haptics = RecordingSink()
+    renderer = CueRenderer(profile, mixer, haptics)
     n = len(rec) if frames is None else min(frames, len(rec))
     t0 = rec.t_ns[0]
     cues: list[Cue] = []
     writer = None
     caption, caption_until = "", -1.0
-    next_tone = 0.0
     duration = 0.0
     for k in tqdm(range(n), desc=f"profile {profile.name}", unit="frame", disable=not progress):
         f = rec.frame(k)
@@ -98,32 +98,9 @@ def try_profile(
         new = sched.update(t, k, scene)
         cues += new
         for c in new:
-            if profile.modalities.haptics:
-                for pulse in pulses_for(c, HAPTIC_MOTORS, profile.haptic_intensity):
-                    haptics.send(pulse)
-            if profile.modalities.sound and c.kind in ("curb", "dropoff"):
-                step = -1.0 if c.kind == "dropoff" else 1.0
-                mixer.add_mono(t, earcon(c.kind, step), c.bearing_deg, 0.0)
-            speak_t = t + (
-                0.3 if profile.modalities.sound and c.kind in ("curb", "dropoff") else 0.0
-            )
-            if profile.modalities.speech:
-                mixer.add_speech(
-                    speak_t, c.text, profile.speech_rate_wpm, profile.voice, profile.speech_gain_db
-                )
+            renderer.cue(c, t)
             caption, caption_until = c.text, t + 2.0
-        if profile.modalities.sound and scene.ok and t >= next_tone:
-            b = scene.best_bearing_deg
-            ob = scene.nearest("obstacle")
-            if ob is not None and ob.distance_m < profile.warn_m:
-                mixer.add_mono(t, tone(1200.0, 0.05, "beep"), ob.bearing_deg, -6.0)
-                next_tone = t + max(0.12, 0.15 * ob.distance_m)
-            elif b is not None:
-                free = float(scene.free_m[int(np.abs(scene.bearings_deg - b).argmin())])
-                share = min(1.0, free / 6.0)
-                pitch = profile.pitch_max_hz - (profile.pitch_max_hz - profile.pitch_min_hz) * share
-                mixer.add_mono(t, tone(pitch, 0.08), b, -10.0)
-                next_tone = t + 0.3 + 0.15 * free
+        renderer.frame(scene, t)
         if video:
             img = _overlay(
                 f,
@@ -235,3 +212,31 @@ def new_profile(name: str, preset: str, out: Path) -> Path:
     out.write_text(f"# Made from the '{preset}' preset by `assist profile new`.\n" + text)
     load_feedback_profile(str(out))  # still valid
     return out
+
+
+def play_wav(path: Path, sd: Any = None) -> str | None:
+    """Play a rendered mix on the live output device; a one-line notice when there is none.
+
+    The mix was already scaled by the profile's volume when it was written: it plays at unit gain.
+    """
+    import time
+
+    from feedback.audio import read_wav
+    from feedback.output import open_live_output
+
+    data, rate = read_wav(str(path))
+    if rate != RATE:
+        return f"{path}: {rate} Hz, expected {RATE} Hz; not played"
+    out, notice = open_live_output(volume_db=0.0, sd=sd)
+    if out is None:
+        return f"{notice} ({path} is written)"
+    try:
+        out.play(data if data.ndim == 2 else np.stack([data, data], axis=1))
+        end = time.monotonic() + len(data) / RATE + out.latency_s + 0.1
+        while time.monotonic() < end:
+            if not out.healthy():
+                return f"playback stopped: {out.error}"
+            time.sleep(0.05)
+    finally:
+        out.close()
+    return None

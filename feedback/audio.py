@@ -8,7 +8,8 @@ stay stable on every headphone. Sonification: a short path tone panned to the wa
 repeating faster and higher as free distance shrinks; a beep for obstacles whose rate rises with
 proximity; distinct earcons for curbs (two notes up or down) and drop-offs (a falling sweep).
 Speech comes from pyttsx3 (espeak-ng) synthesised to a WAV and mixed in, so it never plays
-through `aplay` and never overlaps itself. `Mixer.write_wav` renders everything offline.
+through `aplay` and never overlaps itself. `Mixer.write_wav` renders everything offline;
+`WavStream` writes a WAV as a walk goes, in bounded memory; `feedback.output` plays live.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import io
 import math
 import os
 import tempfile
+import threading
 import wave
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -98,17 +100,14 @@ def speech(text: str, rate_wpm: float, voice: str) -> np.ndarray:
     return _speech_cached(text, round(rate_wpm), voice)
 
 
-@dataclass
-class Mixer:
-    """Collects timed stereo events and renders one signal."""
+class Sounds:
+    """Something timed stereo sounds can be added to: an offline mix, a WAV stream, a device."""
 
-    volume_db: float = -12.0
     balance: float = 0.0
-    events: list[tuple[float, np.ndarray]] = field(default_factory=list)
-    notices: list[str] = field(default_factory=list)
+    notices: list[str]
 
     def add(self, t_s: float, stereo: np.ndarray) -> None:
-        self.events.append((t_s, stereo))
+        raise NotImplementedError
 
     def add_mono(
         self, t_s: float, mono: np.ndarray, bearing_deg: float | None, gain_db: float = 0.0
@@ -123,11 +122,27 @@ class Mixer:
         try:
             mono = speech(text, rate_wpm, voice)
         except SpeechUnavailable as exc:
-            if str(exc) not in self.notices:
-                self.notices.append(str(exc))
+            self.notice(str(exc))
             return 0.0
         self.add_mono(t_s, mono, 0.0, gain_db)
         return len(mono) / RATE
+
+    def notice(self, text: str) -> None:
+        if text not in self.notices:
+            self.notices.append(text)
+
+
+@dataclass
+class Mixer(Sounds):
+    """Collects timed stereo events and renders one signal, normalised so it never clips."""
+
+    volume_db: float = -12.0
+    balance: float = 0.0
+    events: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    notices: list[str] = field(default_factory=list)
+
+    def add(self, t_s: float, stereo: np.ndarray) -> None:
+        self.events.append((t_s, stereo))
 
     def render(self, duration_s: float) -> np.ndarray:
         end = max([duration_s] + [t + len(s) / RATE for t, s in self.events])
@@ -145,6 +160,77 @@ class Mixer:
         mix = self.render(duration_s)
         write_wav(path, mix, RATE)
         return mix
+
+
+class WavStream(Sounds):
+    """Mixes timed stereo sounds into a 16-bit WAV file as time advances.
+
+    Unlike `Mixer`, memory stays bounded over any length of walk: `advance(t_s)` writes every
+    sample before `t_s` and forgets the sounds that have ended. A sound added for a time already
+    written starts at the write head instead (late, never lost). The gain is fixed
+    (`volume_db`) and the rare overlap above full scale is clipped.
+    """
+
+    def __init__(self, path: str, volume_db: float = -12.0, balance: float = 0.0) -> None:
+        self.path = path
+        self.balance = balance
+        self.notices = []
+        self.gain = np.float32(10 ** (volume_db / 20))
+        self._w = wave.open(path, "wb")  # noqa: SIM115 - open for the stream's life; close()
+        self._w.setnchannels(2)
+        self._w.setsampwidth(2)
+        self._w.setframerate(RATE)
+        self._head = 0  # samples written
+        self._events: list[tuple[int, np.ndarray]] = []
+        self.late = 0  # sounds that arrived after their time was written
+        self._closed = False
+        self._lock = threading.Lock()  # sounds may come from a speech thread
+
+    def add(self, t_s: float, stereo: np.ndarray) -> None:
+        start = round(t_s * RATE)
+        with self._lock:
+            if start < self._head:
+                start, self.late = self._head, self.late + 1
+            self._events.append((start, stereo))
+
+    def advance(self, t_s: float) -> None:
+        with self._lock:
+            self._advance(round(t_s * RATE))
+
+    def _advance(self, end: int) -> None:
+        if end <= self._head:
+            return
+        buf = np.zeros((end - self._head, 2), np.float32)
+        keep = []
+        for start, s in self._events:
+            a, b = max(start, self._head), min(start + len(s), end)
+            if a < b:
+                buf[a - self._head : b - self._head] += s[a - start : b - start]
+            if start + len(s) > end:
+                keep.append((start, s))
+        self._events = keep
+        pcm = (np.clip(buf * self.gain, -1.0, 1.0) * 32767.0).astype("<i2")
+        self._w.writeframes(pcm.tobytes())
+        self._head = end
+
+    @property
+    def written_s(self) -> float:
+        return self._head / RATE
+
+    def close(self, end_s: float = 0.0) -> None:
+        """Write what is left (to `end_s` or the last sound's end) and close the file."""
+        if self._closed:
+            return
+        self._closed = True
+        last = max([self._head] + [start + len(s) for start, s in self._events])
+        self.advance(max(end_s, last / RATE))
+        self._w.close()
+
+    def __enter__(self) -> WavStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def write_wav(path: str, samples: np.ndarray, rate: int) -> None:

@@ -1,0 +1,149 @@
+"""From cues and scenes to what the pedestrian hears and feels, one profile's way.
+
+`CueRenderer.cue()` renders one cue: the haptic pattern (when the profile uses haptics), an
+earcon for curbs and drop-offs (when it uses sound) and the spoken text (when it uses speech;
+after the earcon so both are heard). `CueRenderer.frame()` is the continuous sonification: a
+short path tone panned to the walkable bearing, higher and more frequent as the free distance
+shrinks, or an obstacle beep whose rate rises with proximity. The same renderer serves the
+offline tuning tool (`assist profile try`) and the live loop; in the live loop speech is
+synthesised on its own thread (`SpeechThread`) so a new phrase never holds up a warning.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable
+
+import numpy as np
+
+from feedback.audio import Sounds, earcon, speech, tone
+from feedback.haptics import Sink, pulses_for
+from feedback.planner import Scene
+from feedback.profile import FeedbackProfile
+from feedback.scheduler import Cue
+
+HAPTIC_MOTORS = 8  # a belt of 8 motors, motor 0 ahead
+EARCON_LEAD_S = 0.3  # speech follows a curb or drop-off earcon by this much
+
+
+class CueRenderer:
+    """Renders cues and scenes into `sounds` and `haptics` for one profile.
+
+    `on_output(cue)` is called once per cue, the moment its first sound or pulse is handed
+    to an output (the live loop measures glass-to-cue latency there).
+    """
+
+    def __init__(
+        self,
+        profile: FeedbackProfile,
+        sounds: Sounds,
+        haptics: Sink | None = None,
+        motors: int = HAPTIC_MOTORS,
+        on_output: Callable[[Cue], None] | None = None,
+        speak: Callable[[Cue, float, bool], None] | None = None,
+    ) -> None:
+        self.p = profile
+        self.sounds = sounds
+        self.haptics = haptics
+        self.motors = motors
+        self.on_output = on_output
+        self._speak = speak or self.speak_now
+        self._next_tone = 0.0
+
+    def _out(self, cue: Cue, first: bool) -> bool:
+        """Report `cue` as out on its first output; returns False (no longer the first)."""
+        if first and self.on_output is not None:
+            self.on_output(cue)
+        return False
+
+    def cue(self, c: Cue, t_s: float) -> None:
+        p, first = self.p, True
+        if p.modalities.haptics and self.haptics is not None:
+            for pulse in pulses_for(c, self.motors, p.haptic_intensity):
+                self.haptics.send(pulse)
+            first = self._out(c, first)
+        earcon_played = p.modalities.sound and c.kind in ("curb", "dropoff")
+        if earcon_played:
+            step = -1.0 if c.kind == "dropoff" else 1.0
+            self.sounds.add_mono(t_s, earcon(c.kind, step), c.bearing_deg, 0.0)
+            first = self._out(c, first)
+        if p.modalities.speech:
+            self._speak(c, t_s + (EARCON_LEAD_S if earcon_played else 0.0), first)
+        else:
+            self._out(c, first)  # a silent profile: the cue is out when it is decided
+
+    def speak_now(self, c: Cue, t_s: float, first: bool = False) -> None:
+        """Synthesise and mix `c.text` at t_s (blocking; cached per phrase)."""
+        p = self.p
+        self.sounds.add_speech(t_s, c.text, p.speech_rate_wpm, p.voice, p.speech_gain_db)
+        self._out(c, first)
+
+    def frame(self, scene: Scene, t_s: float) -> None:
+        """The continuous sonification for one frame's scene (rate-limited by itself)."""
+        p = self.p
+        if not (p.modalities.sound and scene.ok) or t_s < self._next_tone:
+            return
+        b = scene.best_bearing_deg
+        ob = scene.nearest("obstacle")
+        if ob is not None and ob.distance_m < p.warn_m:
+            self.sounds.add_mono(t_s, tone(1200.0, 0.05, "beep"), ob.bearing_deg, -6.0)
+            self._next_tone = t_s + max(0.12, 0.15 * ob.distance_m)
+        elif b is not None:
+            free = float(scene.free_m[int(np.abs(scene.bearings_deg - b).argmin())])
+            share = min(1.0, free / 6.0)
+            pitch = p.pitch_max_hz - (p.pitch_max_hz - p.pitch_min_hz) * share
+            self.sounds.add_mono(t_s, tone(pitch, 0.08), b, -10.0)
+            self._next_tone = t_s + 0.3 + 0.15 * free
+
+
+class SpeechThread:
+    """Synthesises speech off the caller's thread, then mixes it (for the live loop).
+
+    `warm(texts)` synthesises phrases ahead of need (the fixed ones: stop, lost, directions),
+    so most cues find their speech cached. A phrase that is synthesised after a newer one was
+    queued is dropped: stale speech is worse than none.
+    """
+
+    def __init__(self, renderer: CueRenderer) -> None:
+        self.r = renderer
+        self._q: queue.Queue[tuple[Cue, float, bool] | None] = queue.Queue()
+        self._warm: list[str] = []
+        self._thread = threading.Thread(target=self._run, name="speech", daemon=True)
+        self.errors: list[str] = []
+        renderer._speak = self.submit
+        self._thread.start()
+
+    def submit(self, c: Cue, t_s: float, first: bool = False) -> None:
+        self._q.put((c, t_s, first))
+
+    def warm(self, texts: list[str]) -> None:
+        self._warm.extend(texts)
+
+    def _run(self) -> None:
+        p = self.r.p
+        while True:
+            try:
+                item = self._q.get(timeout=0.05)
+            except queue.Empty:
+                if self._warm:
+                    text = self._warm.pop(0)
+                    try:
+                        speech(text, p.speech_rate_wpm, p.voice)
+                    except Exception as exc:  # speech missing is a notice, once
+                        self.r.sounds.notice(str(exc))
+                        self._warm.clear()
+                continue
+            if item is None:
+                return
+            c, t_s, first = item
+            if not self._q.empty() and not first:
+                continue  # a newer cue is waiting and this one already sounded: skip, not late
+            try:
+                self.r.speak_now(c, t_s, first)
+            except Exception as exc:  # never let speech take the loop down
+                self.errors.append(f"speech: {exc}")
+
+    def close(self, timeout_s: float = 2.0) -> None:
+        self._q.put(None)
+        self._thread.join(timeout_s)
