@@ -28,6 +28,9 @@ USER_ERRORS: tuple[type[Exception], ...] = (
     FileExistsError,
 )
 
+#: The walk `assist run` replays when given no camera: committed, synthetic, with ground truth.
+SAMPLE_WALK = Path(__file__).resolve().parents[1] / "config" / "walks" / "sample"
+
 
 def _size(text: str) -> tuple[int, int]:
     try:
@@ -172,6 +175,90 @@ def cmd_walk_import(args: argparse.Namespace) -> int:
     return 0
 
 
+def camera_options(args: argparse.Namespace, camera_profile: str | None) -> dict[str, object]:
+    """The backend options `assist record` and `assist run` share, from their arguments."""
+    options: dict[str, object]
+    if args.camera == "replay":
+        if not args.walk:
+            raise CameraError("--camera replay needs --walk DIR (a walk folder or .mcap)")
+        options = {"walk": args.walk, "realtime": not args.fast}
+        if getattr(args, "loop", False):
+            options["loop"] = True
+    elif args.camera == "synthetic":
+        options = {
+            "profile": camera_profile or "d435",
+            "seed": args.seed,
+            "frames": args.frames,
+            "realtime": not args.fast,
+        }
+    elif args.camera == "glasses":
+        options = {"device": args.device, "profile": camera_profile}
+    else:
+        options = {"serial": args.serial, "playback": args.playback, "profile": camera_profile}
+    return {k: v for k, v in options.items() if v is not None}
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from app.live import LiveLoop, RunOptions, format_summary
+    from app.segment import default_model
+    from assist.runtime import Segmenter
+    from devices.camera import create_camera
+    from devices.replay import open_recording
+    from devices.walk import CameraInfo
+    from feedback.profile import load_feedback_profile
+
+    if args.camera == "replay" and not args.walk:
+        args.walk = str(SAMPLE_WALK)
+    options = camera_options(args, args.camera_profile)
+    model = Path(args.model) if args.model else default_model()
+    profile = load_feedback_profile(args.profile)
+    info, fps, total = None, 15.0, args.frames
+    if args.camera == "replay":
+        rec = open_recording(args.walk)
+        info, fps = rec.meta.camera, rec.meta.fps
+        total = total or (None if args.loop else len(rec))
+    else:
+        from devices.camera import resolve_profile
+
+        cp = resolve_profile(args.camera_profile or _default_camera_profile(args.camera))
+        info, fps = CameraInfo(profile=cp.name, model=cp.model), cp.fps
+    fast = args.fast and args.camera in ("replay", "synthetic")
+    if args.fast and not fast:
+        print(
+            f"notice: --fast only paces replay and synthetic; {args.camera} is live",
+            file=sys.stderr,
+        )
+    opts = RunOptions(
+        out=Path(args.out),
+        profile=profile,
+        fast=fast,
+        frames=args.frames,
+        video=not args.no_video,
+        record=args.record,
+        show=args.show,
+        camera_info=info,
+        fps=fps,
+        total_frames=total,
+        progress=not args.quiet,
+    )
+    Segmenter(model)  # a bad model file is an error now, before the camera opens
+    loop = LiveLoop(lambda: create_camera(args.camera, **options), lambda: Segmenter(model), opts)
+    res = loop.run()
+    for n in res.notices:
+        print(f"notice: {n}", file=sys.stderr)
+    outputs = ["cues.jsonl", "audio.wav"] + (["overlay.mp4"] if opts.video else [])
+    outputs += ["latency.json", "events.jsonl"] + (["walk/"] if opts.record else [])
+    print(format_summary(res))
+    print(f"wrote {', '.join(outputs)} to {opts.out}")
+    return 0
+
+
+def _default_camera_profile(camera: str) -> str:
+    return {"zedmini": "zedmini", "zed": "prgbd", "glasses": "glasses", "oakd": "oakd"}.get(
+        camera, "d435"
+    )
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     import datetime
 
@@ -180,23 +267,8 @@ def cmd_record(args: argparse.Namespace) -> int:
     from devices.replay import ReplayCamera
     from devices.walk import CameraInfo
 
-    options: dict[str, object]
-    if args.camera == "replay":
-        if not args.walk:
-            raise CameraError("--camera replay needs --walk DIR (a walk folder or .mcap)")
-        options = {"walk": args.walk, "realtime": not args.fast}
-    elif args.camera == "synthetic":
-        options = {
-            "profile": args.profile or "d435",
-            "seed": args.seed,
-            "frames": args.frames,
-            "realtime": not args.fast,
-        }
-    elif args.camera == "glasses":
-        options = {"device": args.device, "profile": args.profile}
-    else:
-        options = {"serial": args.serial, "playback": args.playback, "profile": args.profile}
-    cam = create_camera(args.camera, **{k: v for k, v in options.items() if v is not None})
+    options = camera_options(args, getattr(args, "profile", None))
+    cam = create_camera(args.camera, **options)
     with cam:
         labels = None
         if isinstance(cam, ReplayCamera):
@@ -532,6 +604,42 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log more")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    p = sub.add_parser(
+        "run",
+        help="the live loop: camera -> segmentation -> cues (sound, speech, vibration) in real time",
+        description="Turn a camera (or a replayed walk) into cues in real time. With no arguments "
+        "it replays the bundled sample walk with the default model and profile. Writes cues.jsonl, "
+        "audio.wav, overlay.mp4, latency.json and events.jsonl to --out.",
+    )
+    p.add_argument("--camera", default="replay", help="camera backend (assist cameras) [replay]")
+    p.add_argument("--walk", help="replay: a walk folder or .mcap [the bundled sample walk]")
+    p.add_argument("--model", help="ONNX model [config/models/default.onnx]")
+    p.add_argument(
+        "--profile", default="default", help="feedback profile: preset or YAML [default]"
+    )
+    p.add_argument("--out", default="assist-out", help="output folder [assist-out]")
+    p.add_argument("--record", action="store_true", help="keep the walk in OUT/walk too")
+    pace = p.add_mutually_exclusive_group()
+    pace.add_argument(
+        "--realtime", action="store_true", help="replay/synthetic: at the walk's own pace (default)"
+    )
+    pace.add_argument(
+        "--fast", action="store_true", help="replay/synthetic: as fast as the pipeline goes"
+    )
+    p.add_argument("--show", action="store_true", help="a window for a sighted helper")
+    p.add_argument("--frames", type=int, help="stop after this many frames")
+    p.add_argument("--loop", action="store_true", help="replay: start again at the end")
+    p.add_argument("--no-video", action="store_true", help="skip overlay.mp4")
+    p.add_argument("--camera-profile", help="camera profile for live and synthetic cameras")
+    p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
+    p.add_argument("--serial", help="live cameras: serial number of the device to open")
+    p.add_argument("--playback", help="d435/zedmini/zed/oakd: a recording instead of a live camera")
+    p.add_argument(
+        "--device", default="0", help="glasses: UVC device index or path, or a video file [0]"
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_run)
+
     p = sub.add_parser("cameras", help="list camera backends, attached devices, SDKs and profiles")
     p.set_defaults(fn=cmd_cameras)
 
@@ -771,7 +879,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     fn: Callable[[argparse.Namespace], int] = args.fn
     errors = USER_ERRORS
-    if args.command in ("export", "segment", "bench", "train", "eval"):
+    if args.command in ("run", "export", "segment", "bench", "train", "eval"):
         from assist.data.datasets import DatasetError
         from assist.runtime import ModelError
 

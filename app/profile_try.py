@@ -102,7 +102,7 @@ def try_profile(
             caption, caption_until = c.text, t + 2.0
         renderer.frame(scene, t)
         if video:
-            img = _overlay(
+            img = overlay_image(
                 f,
                 trav,
                 curb,
@@ -130,7 +130,7 @@ def try_profile(
     return TryResult(cues, stats, mixer.notices)
 
 
-def _overlay(
+def overlay_image(
     f: Any,
     trav: np.ndarray,
     curb: np.ndarray,

@@ -124,8 +124,15 @@ class Segmenter:
     """Loads an exported ONNX model and segments frames or RGB images."""
 
     def __init__(
-        self, model_path: Path | str, threads: int | None = None, confidence: bool = False
+        self,
+        model_path: Path | str,
+        threads: int | None = None,
+        confidence: bool = False,
+        spin: bool = True,
     ) -> None:
+        """threads: onnxruntime intra-op threads [all cores]; spin: let idle worker threads
+        busy-wait for the next run (fastest alone; `spin=False` leaves the cores to the other
+        stages of the live loop)."""
         import onnxruntime as ort
 
         self.path = Path(model_path)
@@ -137,6 +144,8 @@ class Segmenter:
             opts.intra_op_num_threads = threads
             opts.inter_op_num_threads = 1
         opts.log_severity_level = 3
+        if not spin:
+            opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
         try:
             self.session = ort.InferenceSession(
                 str(self.path), sess_options=opts, providers=["CPUExecutionProvider"]

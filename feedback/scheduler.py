@@ -133,8 +133,28 @@ class Scheduler:
         c = self.last_cue
         return Cue(t_s, frame, c.kind, c.bearing_deg, c.distance_m, c.text, c.priority, True)
 
-    def update(self, t_s: float, frame: int, scene: Scene | None) -> list[Cue]:
-        """Cues for one frame; `scene` None (or not ok) means perception failed for it."""
+    def alert(self, t_s: float, frame: int, kind: str, text: str) -> Cue:
+        """A top-priority cue from outside perception (the audio device lost or back).
+
+        It interrupts whatever is playing and is never held back by rate limits.
+        """
+        out: list[Cue] = []
+        self._speech_until = -1.0
+        self._emit(out, t_s, frame, kind, None, None, text, priority=PRIORITY["lost"])
+        return out[0]
+
+    def update(
+        self,
+        t_s: float,
+        frame: int,
+        scene: Scene | None,
+        lost_text: str = "perception lost, stop and wait",
+    ) -> list[Cue]:
+        """Cues for one frame; `scene` None (or not ok) means perception failed for it.
+
+        lost_text: what the `lost` cue says if this failure is the one that crosses
+        `lost_after_s` (the live loop names the cause: camera, model, depth).
+        """
         out: list[Cue] = []
         p = self.p
         if self._first_t is None:
@@ -144,7 +164,7 @@ class Scheduler:
             if self.state is not State.LOST and since >= self.lost_after_s:
                 self.state = State.LOST
                 self._speech_until = -1.0  # this one interrupts whatever was playing
-                self._emit(out, t_s, frame, "lost", None, None, "perception lost, stop and wait")
+                self._emit(out, t_s, frame, "lost", None, None, lost_text)
             return out
         if self.state is State.LOST:
             # as urgent as "lost": the pedestrian was told to stop and wait

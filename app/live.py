@@ -1,0 +1,809 @@
+"""The live loop (`assist run`): capture -> segment -> plan -> schedule -> render, in real time.
+
+Threads joined by bounded queues:
+
+    capture --(1 frame)--> segment --(1 result)--> feedback --(32 frames)--> outputs
+                                                       |
+                                                     speech
+
+- capture reads the camera and stamps each frame when the camera delivers it. A full queue
+  drops its oldest frame, so capture never waits and the model always gets the newest view.
+  For `--fast` replay there is no glass to keep up with: the replay is read ahead losslessly
+  and a frame counts as captured when the model takes it, so latency measures the pipeline
+  (realtime replay and live cameras include the queue wait).
+- segment runs the ONNX model. A model exception is logged and that frame goes on without
+  masks; five in a row reload the model, with backoff.
+- feedback plans (ground, free space, hazards), schedules cues, renders them (earcons,
+  sonification and haptics at once; speech on its own thread) and is the watchdog: it wakes
+  at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
+  disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
+  the cause, then `perception back` when scenes return. A lost audio device is announced the
+  same way (on haptics and in the log) and reopened with backoff.
+- outputs draws the overlay video, keeps the walk (`--record`) and shows the window (`--show`),
+  off the cue path: a full queue drops overlay frames and counts them.
+
+Nothing here raises mid-walk: every failure is caught, logged to `events.jsonl` and stderr,
+counted in `latency.json`, and the loop goes on. Outputs in the run folder: `cues.jsonl`,
+`audio.wav`, `overlay.mp4`, `latency.json`, `events.jsonl` (and `haptics.jsonl`, `walk/`).
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import json
+import logging
+import math
+import threading
+import time
+from array import array
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Generic, Protocol, TypeVar
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from app.profile_try import overlay_image
+from devices.camera import Camera, EndOfStream
+from devices.frame import Frame, FrameError
+from devices.walk import CameraInfo, WalkError, WalkWriter
+from feedback.audio import WavStream
+from feedback.haptics import RecordingSink
+from feedback.output import LiveOutput, Tee, open_live_output
+from feedback.planner import Scene, Tracker, plan
+from feedback.profile import FeedbackProfile
+from feedback.render import CueRenderer, SpeechThread
+from feedback.scheduler import Cue, Scheduler, direction_words
+
+log = logging.getLogger("assist.run")
+
+T = TypeVar("T")
+TICK_S = 0.05  # the feedback thread wakes at least this often
+STALL_S = 0.3  # no usable scene for this long = perception lost
+MIN_DEPTH_VALID = 0.02  # below this share of valid depth pixels a frame has "no depth"
+MODEL_RELOAD_AFTER = 5  # consecutive model exceptions before the model is reloaded
+STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much longer
+BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 3.0)  # reopen / reload waits, the last one repeating
+
+
+class SegmenterLike(Protocol):
+    def segment(self, frame: Frame) -> Any: ...
+
+
+class DropQueue(Generic[T]):
+    """A bounded FIFO whose `put` never blocks: when full it drops the oldest item (counted).
+
+    `put_wait` instead waits for room (lossless; for `--fast` replay, which has no glass).
+    """
+
+    def __init__(self, maxsize: int) -> None:
+        self.maxsize = maxsize
+        self._items: collections.deque[T] = collections.deque()
+        self._cv = threading.Condition()
+        self.dropped = 0
+
+    def put(self, item: T) -> None:
+        with self._cv:
+            if len(self._items) >= self.maxsize:
+                self._items.popleft()
+                self.dropped += 1
+            self._items.append(item)
+            self._cv.notify_all()
+
+    def put_wait(self, item: T, stop: threading.Event) -> bool:
+        with self._cv:
+            while len(self._items) >= self.maxsize:
+                if stop.is_set():
+                    return False
+                self._cv.wait(0.05)
+            self._items.append(item)
+            self._cv.notify_all()
+            return True
+
+    def get(self, timeout_s: float) -> T | None:
+        with self._cv:
+            if not self._items:
+                self._cv.wait(timeout_s)
+            if not self._items:
+                return None
+            item = self._items.popleft()
+            self._cv.notify_all()
+            return item
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+
+@dataclass
+class Job:
+    """A frame on its way through the loop, with its wall-clock stamps (perf_counter s)."""
+
+    frame: Frame | None  # None: the end of a finite source
+    t_s: float = 0.0  # session time: walk time for --fast replay, else wall time since start
+    cap: float | None = None
+    seg0: float = 0.0
+    seg1: float = 0.0
+    seg: Any = None
+    error: str | None = None
+
+
+@dataclass
+class RunOptions:
+    out: Path
+    profile: FeedbackProfile
+    fast: bool = False  # replay as fast as the pipeline goes (lossless); else real time
+    frames: int | None = None  # stop after this many processed frames
+    video: bool = True
+    record: bool = False
+    show: bool = False
+    live_audio: bool = True  # try the sound card (never in --fast)
+    sd: ModuleType | None = None  # a sounddevice module (tests pass a fake)
+    camera_info: CameraInfo | None = None  # for --record
+    fps: float = 15.0  # the source's frame rate (the overlay video's)
+    total_frames: int | None = None  # for the progress bar, when known
+    progress: bool = True
+
+
+class Stages:
+    """Per-frame stage durations in ms, in compact arrays (memory stays flat)."""
+
+    NAMES = ("queue_wait", "model", "handoff", "plan", "schedule_render", "glass_to_feedback")
+
+    def __init__(self) -> None:
+        self.ms: dict[str, array[float]] = {n: array("d") for n in self.NAMES}
+
+    def add(self, name: str, seconds: float) -> None:
+        self.ms[name].append(seconds * 1000.0)
+
+
+def percentiles(values: Any) -> dict[str, float | int | None]:
+    v = np.asarray(values, np.float64)
+    if v.size == 0:
+        return {"n": 0, "p50": None, "p90": None, "p95": None, "p99": None, "max": None}
+    q = np.percentile(v, [50, 90, 95, 99])
+    return {
+        "n": int(v.size),
+        "p50": round(float(q[0]), 2),
+        "p90": round(float(q[1]), 2),
+        "p95": round(float(q[2]), 2),
+        "p99": round(float(q[3]), 2),
+        "max": round(float(v.max()), 2),
+    }
+
+
+@dataclass
+class RunResult:
+    out: Path
+    cues: list[Cue]
+    summary: dict[str, Any]
+    notices: list[str] = field(default_factory=list)
+
+
+class LiveLoop:
+    """One run of the live loop. `run()` blocks until the source ends, `frames` or `stop()`."""
+
+    def __init__(
+        self,
+        open_camera: Callable[[], Camera],
+        open_segmenter: Callable[[], SegmenterLike],
+        opts: RunOptions,
+    ) -> None:
+        self.open_camera = open_camera
+        self.open_segmenter = open_segmenter
+        self.o = opts
+        self.p = opts.profile
+        self.stop_event = threading.Event()
+        self.seg_q: DropQueue[Job] = DropQueue(1 if not opts.fast else 2)
+        self.fb_q: DropQueue[Job] = DropQueue(1 if not opts.fast else 2)
+        self.out_q: DropQueue[tuple[Job, Scene | None, str, str]] = DropQueue(32)
+        self.stages = Stages()
+        self.glass_to_cue: array[float] = array("d")
+        self.lost_delays: list[dict[str, Any]] = []
+        self.counts: collections.Counter[str] = collections.Counter()
+        self.cues: list[Cue] = []
+        self.notices: list[str] = []
+        self._events: Any = None  # the events.jsonl file
+        self._lock = threading.Lock()
+        self._t_start = time.perf_counter()
+        self._last_frame_wall: float | None = None  # capture delivered a frame
+        self._camera_down: str | None = None
+        self._model_down: str | None = None
+        self._cap_of: dict[int, float] = {}  # frame index -> capture stamp (recent frames)
+        self._fed: set[int] = set()  # cues whose first output has been measured
+        self._tick_cues: set[int] = set()  # cues the watchdog made, with no frame of their own
+        self._last_seg_wall: float | None = None
+        self._frame_why: str | None = None  # why the latest frame gave no scene, if known
+        self._live: LiveOutput | None = None
+        self.audio_latency_ms: float | None = None
+        self.duration_s = 0.0
+        self._t_session = 0.0
+        self._camera: Camera | None = None
+        self._segmenter: SegmenterLike | None = None
+
+    # -- logging ---------------------------------------------------------------------------
+
+    def event(self, level: str, source: str, message: str) -> None:
+        """Log and surface one problem (stderr for warnings and errors, events.jsonl always)."""
+        self.counts[f"{source}_{level}"] += 1
+        rec = {
+            "wall_s": round(time.perf_counter() - self._t_start, 3),
+            "level": level,
+            "source": source,
+            "message": message,
+        }
+        with self._lock:
+            if self._events is not None:
+                self._events.write(json.dumps(rec) + "\n")
+                self._events.flush()
+        getattr(log, "error" if level == "error" else "warning" if level == "warning" else "info")(
+            "%s: %s", source, message
+        )
+
+    # -- capture ---------------------------------------------------------------------------
+
+    def _capture(self) -> None:
+        cam, self._camera = self._camera, None
+        attempt = 0
+        t0_ns: int | None = None
+        while not self.stop_event.is_set():
+            if cam is None:
+                try:
+                    cam = self.open_camera()
+                    cam.open()
+                    if attempt:
+                        self.event("info", "camera", f"reopened after {attempt} attempt(s)")
+                        self.counts["camera_reopens"] += 1
+                    attempt = 0
+                except Exception as exc:  # any SDK error: try again later
+                    cam = None
+                    wait = BACKOFF_S[min(attempt, len(BACKOFF_S) - 1)]
+                    attempt += 1
+                    self._camera_down = f"{type(exc).__name__}: {exc}"
+                    self.event("error", "camera", f"cannot open ({exc}); retrying in {wait:.1f} s")
+                    self.stop_event.wait(wait)
+                    continue
+            try:
+                frame = cam.read()
+            except EndOfStream:
+                break
+            except (FrameError, WalkError) as exc:  # one bad frame: skip it, keep the camera
+                self.counts["corrupt_frames"] += 1
+                self.event("warning", "camera", f"corrupt frame skipped ({exc})")
+                continue
+            except Exception as exc:  # disconnected, timed out, SDK failure: reopen
+                self.counts["camera_errors"] += 1
+                self._camera_down = f"{type(exc).__name__}: {exc}"
+                self.event("error", "camera", f"read failed ({exc}); reopening")
+                with contextlib.suppress(Exception):
+                    cam.close()
+                cam, attempt = None, 1
+                self.stop_event.wait(BACKOFF_S[0])
+                continue
+            problem = _frame_problem(frame)
+            if problem is not None:
+                self.counts["corrupt_frames"] += 1
+                self.event("warning", "camera", f"corrupt frame {frame.index} skipped ({problem})")
+                continue
+            self._camera_down = None
+            self.counts["captured"] += 1
+            now = time.perf_counter()
+            if self.o.fast:
+                t0_ns = frame.t_ns if t0_ns is None else t0_ns
+                job = Job(frame, t_s=(frame.t_ns - t0_ns) * 1e-9)
+                if not self.seg_q.put_wait(job, self.stop_event):
+                    break
+            else:
+                self._last_frame_wall = now
+                self.seg_q.put(Job(frame, t_s=now - self._t_start, cap=now))
+        if cam is not None:
+            with contextlib.suppress(Exception):
+                cam.close()
+        self._put_end(self.seg_q)
+
+    def _put_end(self, q: DropQueue[Job]) -> None:
+        if self.o.fast:
+            q.put_wait(Job(None), self.stop_event)
+        else:
+            q.put(Job(None))
+
+    # -- segment ---------------------------------------------------------------------------
+
+    def _segment(self) -> None:
+        segmenter, self._segmenter = self._segmenter, None
+        failures = 0
+        reload_at = 0.0
+        reloads = 0
+        while True:
+            job = self.seg_q.get(TICK_S)
+            if job is None:
+                if self.stop_event.is_set():
+                    break
+                continue
+            if job.frame is None:
+                self._put_end(self.fb_q)
+                return
+            now = time.perf_counter()
+            if job.cap is None:  # --fast replay: captured when the model takes it
+                job.cap = now
+                self._last_frame_wall = now
+            job.seg0 = now
+            if segmenter is None and now >= reload_at:
+                try:
+                    segmenter = self.open_segmenter()
+                    if reloads:
+                        self.event("info", "model", "reloaded")
+                    self._model_down = None
+                except Exception as exc:
+                    wait = BACKOFF_S[min(reloads, len(BACKOFF_S) - 1)]
+                    reloads += 1
+                    reload_at = now + wait
+                    self._model_down = str(exc)
+                    self.event("error", "model", f"cannot load ({exc}); retrying in {wait:.1f} s")
+            if segmenter is None:
+                job.error = f"model unavailable: {self._model_down}"
+            else:
+                try:
+                    job.seg = segmenter.segment(job.frame)
+                    failures = 0
+                    self._model_down = None
+                except Exception as exc:  # never let one frame take the loop down
+                    failures += 1
+                    self.counts["model_errors"] += 1
+                    job.error = f"{type(exc).__name__}: {exc}"
+                    self._model_down = job.error
+                    if failures <= 3 or failures % 50 == 0:
+                        self.event("error", "model", f"frame {job.frame.index}: {job.error}")
+                    if failures >= MODEL_RELOAD_AFTER:
+                        self.counts["model_reloads"] += 1
+                        segmenter, failures = None, 0
+                        wait = BACKOFF_S[min(reloads, len(BACKOFF_S) - 1)]
+                        reloads += 1
+                        reload_at = time.perf_counter() + wait
+            job.seg1 = time.perf_counter()
+            if job.seg is not None:
+                self._last_seg_wall = job.seg1
+            if self.o.fast:
+                if not self.fb_q.put_wait(job, self.stop_event):
+                    break
+            else:
+                self.fb_q.put(job)
+
+    # -- feedback and watchdog -------------------------------------------------------------
+
+    def _cue_out(self, cue: Cue) -> None:
+        """The renderer handed `cue`'s first sound or pulse to an output: glass-to-cue."""
+        now = time.perf_counter()
+        with self._lock:
+            key = id(cue)
+            if key in self._fed:
+                return
+            self._fed.add(key)
+            cap = self._cap_of.get(cue.frame)
+        if cap is not None and cue.kind != "lost" and id(cue) not in self._tick_cues:
+            self.glass_to_cue.append((now - cap) * 1000.0)
+
+    def _session_now(self) -> float:
+        return time.perf_counter() - self._t_start if not self.o.fast else self._t_session
+
+    def _feedback(self) -> None:
+        p, o = self.p, self.o
+        sched, tracker = Scheduler(p, lost_after_s=STALL_S), Tracker()
+        self._t_session = 0.0
+        wav = WavStream(str(o.out / "audio.wav"), p.volume_db, p.balance)
+        live: LiveOutput | None = None
+        if o.live_audio and not o.fast and (p.modalities.sound or p.modalities.speech):
+            live, notice = open_live_output(p.volume_db, sd=o.sd)
+            if notice:
+                self.notice(f"{notice} ({o.out / 'audio.wav'})")
+        elif o.fast:
+            self.notice("--fast replay: audio goes to audio.wav only")
+        sounds = Tee(wav, live, self._session_now)
+        haptics = RecordingSink()
+        renderer = CueRenderer(p, sounds, haptics, on_output=self._cue_out)
+        speech = SpeechThread(renderer) if p.modalities.speech else None
+        if speech is not None:
+            speech.warm(_fixed_phrases(p))
+        self._live = live
+        audio_attempt, audio_retry_at, audio_down = 0, 0.0, False
+        last_index = -1
+        last_good_wall: float | None = None
+        last_good_t = 0.0
+        caption, caption_until = "", -1.0
+        cues_file = (o.out / "cues.jsonl").open("w")
+        bar = tqdm(
+            total=o.frames or o.total_frames,
+            desc="assist run",
+            unit="frame",
+            disable=not o.progress,
+        )
+        try:
+            while True:
+                job = self.fb_q.get(TICK_S)
+                now = time.perf_counter()
+                if (job is not None and job.frame is None) or self.stop_event.is_set():
+                    break  # the end of the source, or enough frames, or stop()
+                new: list[Cue] = []
+                scene: Scene | None = None
+                if job is not None:
+                    assert job.frame is not None and job.cap is not None
+                    f = job.frame
+                    t = max(job.t_s, self._t_session) if o.fast else job.t_s
+                    self._t_session = t
+                    last_index = f.index
+                    with self._lock:
+                        self._cap_of[f.index] = job.cap
+                        if len(self._cap_of) > 512:
+                            for k in sorted(self._cap_of)[:256]:
+                                del self._cap_of[k]
+                    fb0 = time.perf_counter()
+                    why = job.error and "vision stopped, stop and wait"
+                    if job.seg is not None:
+                        valid = float(np.isfinite(f.depth[::4, ::4]).mean())
+                        if valid < MIN_DEPTH_VALID:
+                            why = "no depth, stop and wait"
+                            self.counts["no_depth_frames"] += 1
+                        else:
+                            scene = _plan(f, job.seg)
+                            if scene.ok:
+                                scene.best_bearing_deg = tracker.update(scene)
+                    plan1 = time.perf_counter()
+                    good = scene is not None and scene.ok
+                    self._frame_why = why or None
+                    new = sched.update(
+                        t, f.index, scene if good else None, why or "perception lost, stop and wait"
+                    )
+                    if good:
+                        last_good_wall, last_good_t = now, t
+                    for c in new:
+                        self._render(renderer, c, t, cues_file)
+                        caption, caption_until = c.text, t + 2.0
+                    if scene is not None:
+                        renderer.frame(scene, t)
+                    fb1 = time.perf_counter()
+                    st = self.stages
+                    st.add("queue_wait", job.seg0 - job.cap)
+                    st.add("model", job.seg1 - job.seg0)
+                    st.add("handoff", fb0 - job.seg1)
+                    st.add("plan", plan1 - fb0)
+                    st.add("schedule_render", fb1 - plan1)
+                    st.add("glass_to_feedback", fb1 - job.cap)
+                    self.counts["processed"] += 1
+                    bar.update(1)
+                    wav.advance(max(0.0, t - 1.0))
+                    if o.video or o.record or o.show:
+                        cap_text = caption if t < caption_until else ""
+                        self.out_q.put((job, scene, cap_text, sched.state.value))
+                    if o.frames is not None and self.counts["processed"] >= o.frames:
+                        self.stop_event.set()
+                # the watchdog: nothing usable for STALL_S says so, naming the cause
+                stalled_since = last_good_wall if last_good_wall is not None else self._t_start
+                if last_good_wall is None and last_index < 0:
+                    stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
+                if now - stalled_since >= STALL_S and not new:
+                    t_tick = (
+                        now - self._t_start
+                        if not o.fast
+                        else max(self._t_session, last_good_t + (now - stalled_since))
+                    )
+                    self._t_session = t_tick if o.fast else self._t_session
+                    for c in sched.update(t_tick, last_index, None, self._why_lost(now)):
+                        self._tick_cues.add(id(c))  # a cue with no frame of its own
+                        self.lost_delays.append(
+                            {
+                                "t_s": round(c.t_s, 3),
+                                "text": c.text,
+                                "after_last_scene_ms": round((now - stalled_since) * 1000.0, 1),
+                            }
+                        )
+                        self._render(renderer, c, t_tick, cues_file)
+                        caption, caption_until = c.text, t_tick + 2.0
+                # the audio device
+                if live is not None and not audio_down and not live.healthy():
+                    audio_down = True
+                    self.event("error", "audio", str(live.error))
+                    self.counts["audio_lost"] += 1
+                    c = sched.alert(self._session_now(), last_index, "lost", "audio lost")
+                    self._render(renderer, c, c.t_s, cues_file)
+                    live.close()
+                    audio_attempt, audio_retry_at = 0, now + BACKOFF_S[0]
+                elif live is not None and audio_down and now >= audio_retry_at:
+                    try:
+                        live.open()
+                        audio_down = False
+                        self.event("info", "audio", "audio device back")
+                        c = sched.alert(self._session_now(), last_index, "info", "audio back")
+                        self._render(renderer, c, c.t_s, cues_file)
+                    except Exception as exc:
+                        audio_attempt += 1
+                        wait = BACKOFF_S[min(audio_attempt, len(BACKOFF_S) - 1)]
+                        audio_retry_at = now + wait
+                        if audio_attempt <= 3:
+                            self.event("error", "audio", f"reopen failed ({exc})")
+        finally:
+            bar.close()
+            self.stop_event.set()
+            if speech is not None:
+                speech.close()
+                if speech.errors:
+                    self.event("error", "speech", speech.errors[0])
+            if live is not None:
+                self.audio_latency_ms = round(live.latency_s * 1000.0, 1)
+                self.counts["audio_underflows"] += live.underflows
+                live.close()
+            self.counts["late_sounds"] += wav.late
+            wav.close(self._t_session + 0.5)
+            for n in wav.notices:
+                self.notice(n)
+            cues_file.close()
+            if p.modalities.haptics:
+                (o.out / "haptics.jsonl").write_text(haptics.to_jsonl())
+            self.duration_s = self._t_session
+
+    def _why_lost(self, now: float) -> str:
+        """What a watchdog `lost` cue says: the camera, the model, else perception at large."""
+        if self._camera_down is not None or (
+            self._last_frame_wall is None or now - self._last_frame_wall >= STALL_S
+        ):
+            return "camera lost, stop and wait"
+        if self._model_down is not None or (
+            self._last_seg_wall is None or now - self._last_seg_wall >= STALL_S
+        ):
+            return "vision stopped, stop and wait"
+        return self._frame_why or "perception lost, stop and wait"
+
+    def _render(self, renderer: CueRenderer, c: Cue, t: float, cues_file: Any) -> None:
+        self.cues.append(c)
+        self.counts[f"cue_{c.kind}"] += 1
+        cues_file.write(c.to_json() + "\n")
+        cues_file.flush()
+        try:
+            renderer.cue(c, t)
+        except Exception as exc:
+            self.event("error", "render", f"{c.kind} cue: {exc}")
+
+    def notice(self, text: str) -> None:
+        if text not in self.notices:
+            self.notices.append(text)
+            self.event("info", "notice", text)
+
+    # -- outputs ---------------------------------------------------------------------------
+
+    def _outputs(self) -> None:
+        o = self.o
+        video: Any = None
+        writer: WalkWriter | None = None
+        last_t: float | None = None
+        fps = o.fps
+        show = o.show and _can_show(self)
+        while True:
+            item = self.out_q.get(TICK_S)
+            if item is None:
+                if self.stop_event.is_set() and len(self.out_q) == 0:
+                    break
+                continue
+            job, scene, caption, state = item
+            f = job.frame
+            assert f is not None
+            try:
+                if o.record:
+                    if writer is None:
+                        writer = WalkWriter(
+                            o.out / "walk",
+                            intrinsics=f.intrinsics,
+                            fps=fps,
+                            camera=o.camera_info or CameraInfo(profile="unknown", model="unknown"),
+                            provenance={"tool": "assist run --record"},
+                            overwrite=True,
+                        )
+                    writer.write(f)
+                if not (o.video or show):
+                    continue
+                seg = job.seg
+                shape = f.depth.shape
+                none = np.zeros(shape, bool)
+                img = overlay_image(
+                    f,
+                    seg.traversable if seg is not None else none,
+                    seg.curb if seg is not None else none,
+                    seg.obstacle if seg is not None else none,
+                    scene.best_bearing_deg if scene is not None and scene.ok else None,
+                    caption,
+                    state,
+                )
+                bgr = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+                if o.video:
+                    if video is None:
+                        video = cv2.VideoWriter(
+                            str(o.out / "overlay.mp4"),
+                            cv2.VideoWriter.fourcc(*"mp4v"),
+                            fps,
+                            (bgr.shape[1], bgr.shape[0]),
+                        )
+                    # keep the video in step with the audio: repeat a frame over dropped ones
+                    repeats = 1 if last_t is None else max(1, round((job.t_s - last_t) * fps))
+                    for _ in range(min(repeats, int(2 * fps))):
+                        video.write(bgr)
+                    last_t = job.t_s
+                if show:
+                    cv2.imshow("assist", bgr)
+                    cv2.waitKey(1)
+            except Exception as exc:
+                self.event("error", "outputs", str(exc))
+        if video is not None:
+            video.release()
+        if writer is not None:
+            writer.close()
+
+    # -- run -------------------------------------------------------------------------------
+
+    def run(self) -> RunResult:
+        o = self.o
+        o.out.mkdir(parents=True, exist_ok=True)
+        # a camera or model that cannot start is a clear error now, not a retry loop
+        self._segmenter = self.open_segmenter()
+        cam = self.open_camera()
+        cam.open()
+        self._camera = cam
+        self._events = (o.out / "events.jsonl").open("w")
+        self._t_start = time.perf_counter()
+        threads = [
+            threading.Thread(target=self._guard(fn), name=name, daemon=True)
+            for fn, name in (
+                (self._capture, "capture"),
+                (self._segment, "segment"),
+                (self._outputs, "outputs"),
+            )
+        ]
+        for th in threads:
+            th.start()
+        try:
+            self._guard(self._feedback)()
+        except KeyboardInterrupt:
+            self.event("info", "run", "interrupted (Ctrl-C)")
+        finally:
+            self.stop_event.set()
+            for th in threads:
+                th.join(10.0)
+        wall = time.perf_counter() - self._t_start
+        summary = self._summary(wall)
+        (o.out / "latency.json").write_text(json.dumps(summary, indent=1) + "\n")
+        with self._lock:
+            self._events.close()
+            self._events = None
+        return RunResult(o.out, self.cues, summary, self.notices)
+
+    def stop(self) -> None:
+        self.stop_event.set()
+
+    def _guard(self, fn: Callable[[], None]) -> Callable[[], None]:
+        """A thread body that logs an unexpected exception and stops the run cleanly."""
+
+        def body() -> None:
+            try:
+                fn()
+            except Exception as exc:
+                self.event("error", fn.__name__.strip("_"), f"stopped: {type(exc).__name__}: {exc}")
+                self.stop_event.set()
+
+        return body
+
+    def _summary(self, wall_s: float) -> dict[str, Any]:
+        c = self.counts
+        processed = c["processed"]
+        stages = {n: percentiles(v) for n, v in self.stages.ms.items()}
+        kinds = {k[4:]: v for k, v in sorted(c.items()) if k.startswith("cue_")}
+        return {
+            "frames_captured": c["captured"],
+            "frames_processed": processed,
+            "wall_s": round(wall_s, 3),
+            "session_s": round(self.duration_s, 3),
+            "throughput_fps": round(processed / wall_s, 2) if wall_s > 0 else 0.0,
+            "pacing": "fast (lossless, captured when the model takes the frame)"
+            if self.o.fast
+            else "real time (captured when the camera delivers; full queues drop the oldest)",
+            "stages_ms": stages,
+            "glass_to_cue_ms": percentiles(self.glass_to_cue),
+            "lost_cues": self.lost_delays,
+            "cues": len(self.cues),
+            "cues_by_kind": kinds,
+            "dropped": {
+                "capture_queue": self.seg_q.dropped,
+                "model_queue": self.fb_q.dropped,
+                "overlay_queue": self.out_q.dropped,
+            },
+            "faults": {
+                k: c[k]
+                for k in (
+                    "corrupt_frames",
+                    "camera_errors",
+                    "camera_reopens",
+                    "model_errors",
+                    "model_reloads",
+                    "no_depth_frames",
+                    "audio_lost",
+                    "audio_underflows",
+                    "late_sounds",
+                )
+            },
+            "audio": {
+                "live": self._live is not None,
+                "device_latency_ms": self.audio_latency_ms,
+                "notices": self.notices,
+            },
+        }
+
+
+def _plan(f: Frame, seg: Any) -> Scene:
+    road = (
+        seg.classes == seg.labels.id_of("road")
+        if "road" in seg.labels.names
+        else np.zeros_like(seg.traversable)
+    )
+    return plan(
+        f.depth,
+        f.intrinsics,
+        seg.traversable,
+        seg.curb,
+        seg.obstacle,
+        road,
+        f.imu.gravity if f.imu else None,
+    )
+
+
+def _frame_problem(f: Frame) -> str | None:
+    """Why a delivered frame cannot be used (beyond what Frame itself checks), else None."""
+    if f.color.size == 0:
+        return "empty colour image"
+    if np.isinf(f.depth).any():
+        return "infinite depth values"
+    if (f.depth < 0).any():
+        return "negative depth"
+    return None
+
+
+def _fixed_phrases(p: FeedbackProfile) -> list[str]:
+    words = [
+        "stop",
+        "perception back",
+        "camera lost, stop and wait",
+        "vision stopped, stop and wait",
+        "no depth, stop and wait",
+        "perception lost, stop and wait",
+        "audio back",
+    ]
+    bearings = range(-45, 46, 5) if p.direction_style != "degrees" else range(-45, 46, 15)
+    words += sorted({direction_words(float(b), p.direction_style) for b in bearings})
+    return words
+
+
+def _can_show(loop: LiveLoop) -> bool:
+    try:
+        cv2.namedWindow("assist")
+        return True
+    except cv2.error:
+        loop.notice(
+            "--show: this OpenCV has no window support (opencv-python-headless, or no display); "
+            "watch overlay.mp4 instead"
+        )
+        return False
+
+
+def format_summary(r: RunResult) -> str:
+    s = r.summary
+    m = s["stages_ms"]["model"]["p50"]
+    g = s["glass_to_cue_ms"]
+    kinds = ", ".join(f"{k} {v}" for k, v in s["cues_by_kind"].items()) or "none"
+    faults = ", ".join(f"{k} {v}" for k, v in s["faults"].items() if v) or "none"
+    lines = [
+        f"{s['frames_processed']} frames in {s['wall_s']:.1f} s ({s['throughput_fps']:.1f} fps), "
+        f"model {m} ms per frame (p50)",
+        f"{s['cues']} cues ({kinds}); glass-to-cue p50 {g['p50']} ms, p95 {g['p95']} ms",
+        f"faults: {faults}",
+    ]
+    if not math.isfinite(float(s["session_s"])):
+        lines.append("session time unknown")
+    return "\n".join(lines)

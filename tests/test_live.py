@@ -1,0 +1,243 @@
+"""The live loop under injected faults: each yields the right cue and the loop goes on.
+
+The camera is a faithful fake of a live one: it serves the bundled sample walk by wall time
+(the frame for "now", sleeping until the next), so a stall or a disconnect loses frames and a
+reconnect continues from the present. The segmenter reads the walk's ground-truth labels (fast
+and exact), so these tests exercise the loop, not the model; `test_assist_run_*` runs the real
+model end to end.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.cli import SAMPLE_WALK, main
+from app.live import DropQueue, LiveLoop, RunOptions
+from devices.camera import Camera, CameraError
+from devices.frame import Frame, FrameError
+from devices.labels import load_label_set
+from devices.walk import Walk
+from feedback.profile import load_feedback_profile
+from tests.fakes.fake_sounddevice import FakeSoundDevice
+
+
+class LiveFake(Camera):
+    """A 'live' camera over a recorded walk; `faults` script what goes wrong and when (s)."""
+
+    name = "fake-live"
+
+    def __init__(self, shared: dict[str, Any]) -> None:
+        self.s = shared
+
+    def open(self) -> None:
+        s = self.s
+        s["opens"] = s.get("opens", 0) + 1
+        now = time.perf_counter() - s["t0"]
+        a, b = s.get("disconnect", (1e9, 1e9))
+        if a <= now < b:
+            raise CameraError("fake: no device (unplugged)")
+
+    def read(self) -> Frame:
+        s = self.s
+        walk: Walk = s["walk"]
+        period = 1.0 / walk.meta.fps
+        k = s.get("next", 0)
+        due = s["t0"] + k * period
+        time.sleep(max(0.0, due - time.perf_counter()))
+        now = time.perf_counter() - s["t0"]
+        s["next"] = k + 1
+        a, b = s.get("disconnect", (1e9, 1e9))
+        if a <= now < b:
+            raise CameraError("fake: device disconnected")
+        a, b = s.get("stall", (1e9, 1e9))
+        if a <= now < b:
+            time.sleep(b - now)  # read blocks, as a stalled USB camera does
+        if k in s.get("corrupt", ()):
+            raise FrameError("fake: truncated frame buffer")
+        f = walk.frame(k % len(walk))
+        f.index = k
+        f.t_ns = int(k * period * 1e9)
+        a, b = s.get("nan_depth", (1e9, 1e9))
+        if a <= now < b:
+            f.depth = np.full_like(f.depth, np.nan)
+        return f
+
+    def close(self) -> None:
+        pass
+
+
+@dataclass
+class TruthSeg:
+    classes: np.ndarray
+    labels: Any
+    traversable: np.ndarray
+    curb: np.ndarray
+    obstacle: np.ndarray
+
+
+class TruthSegmenter:
+    """Segments from the walk's labels; raises while the script says the model is broken."""
+
+    def __init__(self, shared: dict[str, Any]) -> None:
+        self.s = shared
+        self.labels = load_label_set("assist")
+        shared["loads"] = shared.get("loads", 0) + 1
+
+    def segment(self, frame: Frame) -> TruthSeg:
+        now = time.perf_counter() - self.s["t0"]
+        a, b = self.s.get("model_error", (1e9, 1e9))
+        if a <= now < b:
+            raise RuntimeError("fake: CUDA error: an illegal memory access")
+        ids = frame.labels
+        assert ids is not None
+        lab = self.labels
+        return TruthSeg(
+            ids,
+            lab,
+            np.isin(ids, lab.role_ids("traversable")),
+            np.isin(ids, lab.role_ids("curb")),
+            np.isin(ids, lab.role_ids("obstacle")),
+        )
+
+
+def run_with_faults(
+    tmp_path: Path, seconds: float = 3.0, sd: Any = None, profile: str = "default", **faults: Any
+) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
+    shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), **faults}
+    fps = shared["walk"].meta.fps
+    opts = RunOptions(
+        out=tmp_path / "run",
+        profile=load_feedback_profile(profile),
+        frames=int(seconds * fps),
+        video=False,
+        sd=sd or FakeSoundDevice(outputs=0),
+        fps=fps,
+        progress=False,
+    )
+    loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
+    shared["t0"] = time.perf_counter()
+    res = loop.run()
+    # session time is wall time since the loop started: put fault times on that clock
+    shift = shared["t0"] - loop._t_start
+    cues = [json.loads(line) for line in (opts.out / "cues.jsonl").read_text().splitlines()]
+    for c in cues:
+        c["fault_s"] = c["t_s"] - shift
+    return res.summary, cues, shared
+
+
+def _first(cues: list[dict[str, Any]], kind: str, after_s: float = 0.0) -> dict[str, Any]:
+    return next(c for c in cues if c["kind"] == kind and c["fault_s"] >= after_s)
+
+
+def test_drop_queue_never_blocks_and_drops_the_oldest() -> None:
+    q: DropQueue[int] = DropQueue(2)
+    for i in range(5):
+        q.put(i)
+    assert q.dropped == 3 and q.get(0.0) == 3 and q.get(0.0) == 4 and q.get(0.0) is None
+
+
+def test_a_clean_run_guides_and_never_says_lost(tmp_path: Path) -> None:
+    summary, cues, _ = run_with_faults(tmp_path, seconds=2.5)
+    kinds = [c["kind"] for c in cues]
+    assert "direction" in kinds and "lost" not in kinds
+    assert summary["frames_processed"] >= 0.8 * 2.5 * 15
+    assert not any(summary["faults"].values())
+    for key in ("queue_wait", "model", "plan", "glass_to_feedback"):
+        assert summary["stages_ms"][key]["n"] == summary["frames_processed"]
+
+
+def test_camera_disconnect_says_lost_then_back_after_reopening(tmp_path: Path) -> None:
+    summary, cues, shared = run_with_faults(tmp_path, seconds=3.5, disconnect=(1.0, 1.8))
+    lost = _first(cues, "lost", 0.9)
+    assert "camera" in lost["text"]
+    assert lost["fault_s"] - 1.0 <= 0.5  # said within 500 ms of the disconnect
+    back = _first(cues, "info", 1.8)
+    assert "back" in back["text"] and back["fault_s"] - 1.8 < 1.5
+    assert summary["faults"]["camera_errors"] >= 1 and summary["faults"]["camera_reopens"] >= 1
+    assert shared["opens"] >= 3  # the first open, failed retries, the one that worked
+    assert shared["next"] > 3.0 * 15  # frames kept coming after the reconnect
+
+
+def test_a_camera_stall_says_lost_within_500_ms(tmp_path: Path) -> None:
+    summary, cues, _ = run_with_faults(tmp_path, seconds=3.0, stall=(1.0, 1.9))
+    lost = _first(cues, "lost", 0.9)
+    assert "camera" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
+    assert _first(cues, "info", 1.9)["text"] == "perception back"
+    assert summary["lost_cues"] and summary["lost_cues"][0]["after_last_scene_ms"] <= 500
+
+
+def test_a_corrupt_frame_is_skipped_quietly(tmp_path: Path) -> None:
+    summary, cues, _ = run_with_faults(tmp_path, seconds=2.0, corrupt={12})
+    assert summary["faults"]["corrupt_frames"] == 1 and summary["faults"]["camera_errors"] == 0
+    assert "lost" not in [c["kind"] for c in cues]  # one frame is not worth alarming anyone
+    events = (tmp_path / "run" / "events.jsonl").read_text()
+    assert "corrupt frame skipped" in events
+
+
+def test_missing_depth_says_no_depth(tmp_path: Path) -> None:
+    summary, cues, _ = run_with_faults(tmp_path, seconds=3.0, nan_depth=(1.0, 1.8))
+    lost = _first(cues, "lost", 0.9)
+    assert lost["text"].startswith("no depth") and lost["fault_s"] - 1.0 <= 0.5
+    assert _first(cues, "info", 1.8)["text"] == "perception back"
+    assert summary["faults"]["no_depth_frames"] >= 5
+
+
+def test_model_exceptions_say_vision_stopped_and_reload_the_model(tmp_path: Path) -> None:
+    summary, cues, shared = run_with_faults(tmp_path, seconds=3.5, model_error=(1.0, 1.8))
+    lost = _first(cues, "lost", 0.9)
+    assert lost["text"].startswith("vision stopped") and lost["fault_s"] - 1.0 <= 0.5
+    assert _first(cues, "info", 1.8)["text"] == "perception back"
+    assert summary["faults"]["model_errors"] >= 5 and summary["faults"]["model_reloads"] >= 1
+    assert shared["loads"] >= 2
+    assert "CUDA error" in (tmp_path / "run" / "events.jsonl").read_text()
+
+
+def test_a_lost_audio_device_is_announced_and_reopened(tmp_path: Path) -> None:
+    sd = FakeSoundDevice()
+    shared_sd: dict[str, Any] = {}
+
+    def unplug_later() -> None:
+        time.sleep(1.0)
+        shared_sd["at"] = time.perf_counter()
+        sd.streams[0].unplug(finish=True)
+
+    import threading
+
+    threading.Thread(target=unplug_later, daemon=True).start()
+    summary, cues, _ = run_with_faults(tmp_path, seconds=3.0, sd=sd)
+    texts = [c["text"] for c in cues]
+    assert "audio lost" in texts and "audio back" in texts
+    assert texts.index("audio lost") < texts.index("audio back")
+    assert summary["faults"]["audio_lost"] == 1 and summary["audio"]["live"]
+    assert len(sd.streams) >= 2  # reopened
+    assert np.abs(sd.streams[-1].signal()).max(initial=0) > 0  # and sound again after
+
+
+def test_assist_run_writes_the_four_outputs_with_the_real_model(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "out"
+    assert main(["run", "--fast", "--frames", "30", "--out", str(out), "-q"]) == 0
+    for name in ("cues.jsonl", "audio.wav", "overlay.mp4", "latency.json", "events.jsonl"):
+        assert (out / name).stat().st_size > 0, name
+    lat = json.loads((out / "latency.json").read_text())
+    assert lat["frames_processed"] == 30 and lat["stages_ms"]["model"]["p50"] > 0
+    assert "cues" in capsys.readouterr().out
+
+
+def test_assist_run_names_a_missing_walk(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["run", "--walk", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
+    assert "nope" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("profile", ["haptic-only", "quiet"])
+def test_other_profiles_run(tmp_path: Path, profile: str) -> None:
+    summary, _, _ = run_with_faults(tmp_path, seconds=1.5, profile=profile)
+    assert summary["frames_processed"] > 10
+    if profile == "haptic-only":
+        assert (tmp_path / "run" / "haptics.jsonl").read_text().strip()
