@@ -1,1 +1,9 @@
 """The command line and the live loop: the only place that wires devices, assist and feedback."""
+
+import os
+
+# numpy's OpenBLAS keeps a pool of threads that busy-wait between calls; in the live loop they
+# spin against onnxruntime and the planner for the same cores (on 2 cores the loop ran at 63 %
+# of the model's speed with them, 88 % without). The planner's matrices are small, so one
+# BLAS thread costs nothing. Set OPENBLAS_NUM_THREADS yourself to override.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

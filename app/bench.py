@@ -66,6 +66,8 @@ def run_bench(args: argparse.Namespace) -> int:
         return run_models_suite(args)
     if args.suite == "feedback":
         return run_feedback_suite(args)
+    if args.suite == "live":
+        return run_live_suite(args)
     where = _pin_one_core()
     print(f"assist bench --suite {args.suite}: {where}, {args.frames} frames per case")
     results = bench_synth(args.frames)
@@ -127,6 +129,29 @@ def run_feedback_suite(args: argparse.Namespace) -> int:
     print(
         f"planner + scheduler: {res['ms_per_frame_median']:.2f} ms per frame median, p95 {res['ms_per_frame_p95']:.2f} ms"
     )
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def run_live_suite(args: argparse.Namespace) -> int:
+    from app.cli import SAMPLE_WALK
+    from app.live_bench import report, run
+    from app.segment import default_model
+
+    walk = Path(args.walk) if args.walk else SAMPLE_WALK
+    model = Path(args.model) if args.model else default_model()
+    frames = args.frames if args.frames != 40 else 10000
+    print(
+        f"assist bench --suite live: {walk.name}, {model.name}, {os.cpu_count()} cores; "
+        f"{args.reps} alternating model-only / pipeline runs, then {frames} frames for memory",
+        flush=True,
+    )
+    t0 = time.perf_counter()
+    res = run(model, walk, frames, args.reps, args.profile)
+    print(report(res))
+    print(f"(benchmark took {time.perf_counter() - t0:.0f} s)")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1))
         print(f"wrote {args.json}")

@@ -839,7 +839,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks, reported as numbers")
     p.add_argument(
         "--suite",
-        choices=("models", "synth", "feedback"),
+        choices=("models", "synth", "feedback", "live"),
         default="models",
         help="what to measure [models]",
     )
@@ -860,7 +860,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--frames",
         type=int,
         default=40,
-        help="synth: frames timed per case [40]; feedback: frames per walk [300]",
+        help="synth: frames timed per case [40]; feedback: frames per walk [300]; "
+        "live: frames of the memory run [10000]",
+    )
+    p.add_argument("--walk", help="live suite: the walk to replay [the bundled sample walk]")
+    p.add_argument("--model", help="live suite: ONNX model [config/models/default.onnx]")
+    p.add_argument(
+        "--reps", type=int, default=3, help="live suite: alternating model/pipeline runs [3]"
     )
     p.add_argument("--seeds", nargs="+", type=int, help="feedback suite: walk seeds [11 12 13]")
     p.add_argument(

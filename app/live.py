@@ -34,6 +34,7 @@ import contextlib
 import json
 import logging
 import math
+import sys
 import threading
 import time
 from array import array
@@ -51,7 +52,7 @@ from app.profile_try import overlay_image
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError
 from devices.walk import CameraInfo, WalkError, WalkWriter
-from feedback.audio import WavStream
+from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.haptics import RecordingSink
 from feedback.output import LiveOutput, Tee, open_live_output
 from feedback.planner import Scene, Tracker, plan
@@ -404,9 +405,7 @@ class LiveLoop:
         sounds = Tee(wav, live, self._session_now)
         haptics = RecordingSink()
         renderer = CueRenderer(p, sounds, haptics, on_output=self._cue_out)
-        speech = SpeechThread(renderer) if p.modalities.speech else None
-        if speech is not None:
-            speech.warm(_fixed_phrases(p))
+        speaker = SpeechThread(renderer) if p.modalities.speech else None
         self._live = live
         audio_attempt, audio_retry_at, audio_down = 0, 0.0, False
         last_index = -1
@@ -429,56 +428,66 @@ class LiveLoop:
                 new: list[Cue] = []
                 scene: Scene | None = None
                 if job is not None:
-                    assert job.frame is not None and job.cap is not None
-                    f = job.frame
-                    t = max(job.t_s, self._t_session) if o.fast else job.t_s
-                    self._t_session = t
-                    last_index = f.index
-                    with self._lock:
-                        self._cap_of[f.index] = job.cap
-                        if len(self._cap_of) > 512:
-                            for k in sorted(self._cap_of)[:256]:
-                                del self._cap_of[k]
-                    fb0 = time.perf_counter()
-                    why = job.error and "vision stopped, stop and wait"
-                    if job.seg is not None:
-                        valid = float(np.isfinite(f.depth[::4, ::4]).mean())
-                        if valid < MIN_DEPTH_VALID:
-                            why = "no depth, stop and wait"
-                            self.counts["no_depth_frames"] += 1
-                        else:
-                            scene = _plan(f, job.seg)
-                            if scene.ok:
-                                scene.best_bearing_deg = tracker.update(scene)
-                    plan1 = time.perf_counter()
-                    good = scene is not None and scene.ok
-                    self._frame_why = why or None
-                    new = sched.update(
-                        t, f.index, scene if good else None, why or "perception lost, stop and wait"
-                    )
-                    if good:
-                        last_good_wall, last_good_t = now, t
-                    for c in new:
-                        self._render(renderer, c, t, cues_file)
-                        caption, caption_until = c.text, t + 2.0
-                    if scene is not None:
-                        renderer.frame(scene, t)
-                    fb1 = time.perf_counter()
-                    st = self.stages
-                    st.add("queue_wait", job.seg0 - job.cap)
-                    st.add("model", job.seg1 - job.seg0)
-                    st.add("handoff", fb0 - job.seg1)
-                    st.add("plan", plan1 - fb0)
-                    st.add("schedule_render", fb1 - plan1)
-                    st.add("glass_to_feedback", fb1 - job.cap)
-                    self.counts["processed"] += 1
-                    bar.update(1)
-                    wav.advance(max(0.0, t - 1.0))
-                    if o.video or o.record or o.show:
-                        cap_text = caption if t < caption_until else ""
-                        self.out_q.put((job, scene, cap_text, sched.state.value))
-                    if o.frames is not None and self.counts["processed"] >= o.frames:
-                        self.stop_event.set()
+                    try:
+                        assert job.frame is not None and job.cap is not None
+                        f = job.frame
+                        t = max(job.t_s, self._t_session) if o.fast else job.t_s
+                        self._t_session = t
+                        last_index = f.index
+                        with self._lock:
+                            self._cap_of[f.index] = job.cap
+                            if len(self._cap_of) > 512:
+                                for k in sorted(self._cap_of)[:256]:
+                                    del self._cap_of[k]
+                        fb0 = time.perf_counter()
+                        why = job.error and "vision stopped, stop and wait"
+                        if job.seg is not None:
+                            valid = float(np.isfinite(f.depth[::4, ::4]).mean())
+                            if valid < MIN_DEPTH_VALID:
+                                why = "no depth, stop and wait"
+                                self.counts["no_depth_frames"] += 1
+                            else:
+                                scene = _plan(f, job.seg)
+                                if scene.ok:
+                                    scene.best_bearing_deg = tracker.update(scene)
+                        plan1 = time.perf_counter()
+                        good = scene is not None and scene.ok
+                        self._frame_why = why or None
+                        new = sched.update(
+                            t,
+                            f.index,
+                            scene if good else None,
+                            why or "perception lost, stop and wait",
+                        )
+                        if good:
+                            last_good_wall, last_good_t = now, t
+                        # sounds go out now: at the frame's time for --fast replay, else the wall's
+                        t_out = t if o.fast else self._session_now()
+                        for c in new:
+                            self._render(renderer, c, t_out, cues_file)
+                            caption, caption_until = c.text, t + 2.0
+                        if scene is not None:
+                            renderer.frame(scene, t_out)
+                        fb1 = time.perf_counter()
+                        st = self.stages
+                        st.add("queue_wait", job.seg0 - job.cap)
+                        st.add("model", job.seg1 - job.seg0)
+                        st.add("handoff", fb0 - job.seg1)
+                        st.add("plan", plan1 - fb0)
+                        st.add("schedule_render", fb1 - plan1)
+                        st.add("glass_to_feedback", fb1 - job.cap)
+                        self.counts["processed"] += 1
+                        bar.update(1)
+                        wav.advance(max(0.0, t - 1.0))
+                        if o.video or o.record or o.show:
+                            cap_text = caption if t < caption_until else ""
+                            self.out_q.put((job, scene, cap_text, sched.state.value))
+                        if o.frames is not None and self.counts["processed"] >= o.frames:
+                            self.stop_event.set()
+                    except Exception as exc:  # a bug or a malformed frame: log it, go on
+                        self.counts["feedback_errors"] += 1
+                        if self.counts["feedback_errors"] <= 3:
+                            self.event("error", "feedback", f"{type(exc).__name__}: {exc}")
                 # the watchdog: nothing usable for STALL_S says so, naming the cause
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
@@ -526,10 +535,10 @@ class LiveLoop:
         finally:
             bar.close()
             self.stop_event.set()
-            if speech is not None:
-                speech.close()
-                if speech.errors:
-                    self.event("error", "speech", speech.errors[0])
+            if speaker is not None:
+                speaker.close()
+                if speaker.errors:
+                    self.event("error", "speech", speaker.errors[0])
             if live is not None:
                 self.audio_latency_ms = round(live.latency_s * 1000.0, 1)
                 self.counts["audio_underflows"] += live.underflows
@@ -649,6 +658,13 @@ class LiveLoop:
         cam.open()
         self._camera = cam
         self._events = (o.out / "events.jsonl").open("w")
+        if self.p.modalities.speech:  # the phrases every walk needs, synthesised before it starts
+            for text in _fixed_phrases(self.p):
+                try:
+                    speech(text, self.p.speech_rate_wpm, self.p.voice)
+                except SpeechUnavailable as exc:
+                    self.notice(str(exc))
+                    break
         self._t_start = time.perf_counter()
         threads = [
             threading.Thread(target=self._guard(fn), name=name, daemon=True)
@@ -724,6 +740,7 @@ class LiveLoop:
                     "model_errors",
                     "model_reloads",
                     "no_depth_frames",
+                    "feedback_errors",
                     "audio_lost",
                     "audio_underflows",
                     "late_sounds",
@@ -732,8 +749,8 @@ class LiveLoop:
             "audio": {
                 "live": self._live is not None,
                 "device_latency_ms": self.audio_latency_ms,
-                "notices": self.notices,
             },
+            "notices": self.notices,
         }
 
 
@@ -781,13 +798,21 @@ def _fixed_phrases(p: FeedbackProfile) -> list[str]:
 
 
 def _can_show(loop: LiveLoop) -> bool:
+    """Whether `--show` can open a window; if not, one notice saying why."""
+    import os
+
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        loop.notice("--show: no display here (DISPLAY is not set); watch overlay.mp4 instead")
+        return False
     try:
         cv2.namedWindow("assist")
         return True
     except cv2.error:
         loop.notice(
-            "--show: this OpenCV has no window support (opencv-python-headless, or no display); "
-            "watch overlay.mp4 instead"
+            "--show: this OpenCV has no window support (opencv-python-headless); "
+            "pip install opencv-python for a window, or watch overlay.mp4"
         )
         return False
 

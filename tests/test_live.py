@@ -108,7 +108,12 @@ class TruthSegmenter:
 
 
 def run_with_faults(
-    tmp_path: Path, seconds: float = 3.0, sd: Any = None, profile: str = "default", **faults: Any
+    tmp_path: Path,
+    seconds: float = 3.0,
+    sd: Any = None,
+    profile: str = "default",
+    show: bool = False,
+    **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), **faults}
     fps = shared["walk"].meta.fps
@@ -117,6 +122,7 @@ def run_with_faults(
         profile=load_feedback_profile(profile),
         frames=int(seconds * fps),
         video=False,
+        show=show,
         sd=sd or FakeSoundDevice(outputs=0),
         fps=fps,
         progress=False,
@@ -241,3 +247,25 @@ def test_other_profiles_run(tmp_path: Path, profile: str) -> None:
     assert summary["frames_processed"] > 10
     if profile == "haptic-only":
         assert (tmp_path / "run" / "haptics.jsonl").read_text().strip()
+
+
+def test_show_without_a_display_says_so_and_runs_on(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    summary, _, _ = run_with_faults(tmp_path, seconds=1.0, show=True)
+    assert any(n.startswith("--show:") for n in summary["notices"])
+    assert summary["frames_processed"] > 5
+
+
+@pytest.mark.slow
+def test_the_live_benchmark_runs_and_reports_every_target(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "live.json"
+    assert (
+        main(["bench", "--suite", "live", "--frames", "30", "--reps", "1", "--json", str(out)]) == 0
+    )
+    res = json.loads(out.read_text())
+    assert len(res["targets"]) == 4 and res["model_only_fps"] > 0 and res["pipeline_fps"] > 0
+    assert res["memory"]["frames"] == 30 and len(res["memory"]["rss_mb"]) >= 1
+    assert res["realtime"]["frames"] > 0  # one pass of the sample walk at its own pace
+    text = capsys.readouterr().out
+    assert "glass-to-cue" in text and "of model only" in text

@@ -1,0 +1,211 @@
+"""`assist bench --suite live`: the live loop against the model alone, as numbers.
+
+What it measures, on one walk (the bundled sample unless --walk) at its own resolution:
+- model only: `Segmenter.segment` on the walk's frames back to back (decoded beforehand), the
+  model's best case (the faster of onnxruntime's idle threads spinning or sleeping): its
+  throughput (frames/s) and latency (median ms);
+- the pipeline: `LiveLoop` replaying the walk in a loop as fast as it goes (`--fast`:
+  lossless; a frame counts as captured when the model takes it), without the overlay video
+  (the cue path: capture, segment, plan, schedule, render audio and haptics) and with it (what
+  `assist run` writes by default): end-to-end throughput, per-stage and glass-to-cue
+  percentiles;
+- memory: the pipeline's resident set size over `--frames` frames (default 10,000), sampled
+  every 250 frames; growth is measured from the first tenth of the run (after warm-up) to the
+  end;
+- real time: one pass of the walk at its own frame rate, where frames wait in the queue
+  and full queues drop the oldest, as on a live camera.
+Model-only and pipeline runs alternate `--reps` times on this shared machine; medians are
+reported, so a noisy neighbour moves both alike.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from app.live import LiveLoop, RunOptions
+from assist.runtime import Segmenter
+from devices.replay import ReplayCamera, open_recording
+from feedback.profile import load_feedback_profile
+
+
+def rss_mb() -> float:
+    """Resident set size of this process (Linux /proc), MB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def model_only(model: Path, walk: Path, frames: int, spin: bool = True) -> dict[str, float]:
+    rec = open_recording(walk)
+    decoded = [rec.frame(k) for k in range(min(len(rec), frames))]
+    seg = Segmenter(model, spin=spin)
+    for f in decoded[:5]:
+        seg.segment(f)
+    times = []
+    t_all = time.perf_counter()
+    for i in range(frames):
+        t0 = time.perf_counter()
+        seg.segment(decoded[i % len(decoded)])
+        times.append(time.perf_counter() - t0)
+    wall = time.perf_counter() - t_all
+    return {
+        "spin": spin,
+        "fps": round(frames / wall, 2),
+        "latency_ms_p50": round(1000 * statistics.median(times), 2),
+        "latency_ms_p95": round(1000 * sorted(times)[int(0.95 * (len(times) - 1))], 2),
+    }
+
+
+def pipeline(
+    model: Path,
+    walk: Path,
+    frames: int,
+    video: bool,
+    fast: bool = True,
+    profile: str = "default",
+    memory: bool = False,
+) -> dict[str, Any]:
+    meta = open_recording(walk).meta
+    with tempfile.TemporaryDirectory(prefix="assist-bench-") as tmp:
+        opts = RunOptions(
+            out=Path(tmp),
+            profile=load_feedback_profile(profile),
+            fast=fast,
+            frames=frames if fast else None,
+            video=video,
+            live_audio=False,
+            fps=meta.fps,
+            progress=False,
+        )
+        loop = LiveLoop(
+            lambda: ReplayCamera(walk, realtime=not fast, loop=fast),
+            lambda: Segmenter(model, spin=False),  # as `assist run` does
+            opts,
+        )
+        samples: list[tuple[int, float]] = []
+        stop = threading.Event()
+
+        def sample() -> None:
+            while not stop.wait(0.2):
+                n = loop.counts["processed"]
+                if not samples or n - samples[-1][0] >= 250:
+                    samples.append((n, rss_mb()))
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        if memory:
+            sampler.start()
+        res = loop.run()
+        stop.set()
+        if memory:
+            sampler.join()
+            samples.append((loop.counts["processed"], rss_mb()))
+    s = res.summary
+    out = {
+        "frames": s["frames_processed"],
+        "fps": s["throughput_fps"],
+        "model_ms_p50": s["stages_ms"]["model"]["p50"],
+        "glass_to_cue_ms": s["glass_to_cue_ms"],
+        "glass_to_feedback_ms": s["stages_ms"]["glass_to_feedback"],
+        "stages_ms": {k: v["p50"] for k, v in s["stages_ms"].items()},
+        "cues": s["cues"],
+        "dropped": s["dropped"],
+        "faults": {k: v for k, v in s["faults"].items() if v},
+    }
+    if memory and samples:
+        base_n = max(frames // 10, 1)
+        base = next((mb for n, mb in samples if n >= base_n), samples[0][1])
+        out["rss_mb"] = [(n, round(mb, 1)) for n, mb in samples]
+        out["rss_growth_pct"] = round(100.0 * (samples[-1][1] - base) / base, 2)
+    return out
+
+
+def run(
+    model: Path, walk: Path, frames: int, reps: int, profile: str = "default"
+) -> dict[str, Any]:
+    timed = min(frames, 600)
+    rows: list[dict[str, Any]] = []
+    for rep in range(reps):
+        # the model's best case: onnxruntime's threads spinning or sleeping, whichever is faster
+        m = max(
+            (model_only(model, walk, timed, spin) for spin in (True, False)),
+            key=lambda r: r["fps"],
+        )
+        p = pipeline(model, walk, timed, video=False, profile=profile)
+        v = pipeline(model, walk, timed, video=True, profile=profile)
+        rows.append({"model_only": m, "pipeline": p, "pipeline_video": v})
+        print(
+            f"  rep {rep + 1}/{reps}: model only {m['fps']:.1f} fps ({m['latency_ms_p50']:.1f} ms); "
+            f"pipeline {p['fps']:.1f} fps, with video {v['fps']:.1f} fps; glass-to-cue p50 "
+            f"{p['glass_to_cue_ms']['p50']} ms",
+            flush=True,
+        )
+    mem = pipeline(model, walk, frames, video=True, profile=profile, memory=True)
+    real = pipeline(model, walk, 0, video=True, fast=False, profile=profile)
+
+    def med(path: tuple[str, ...]) -> float:
+        vals = []
+        for r in rows:
+            v: Any = r
+            for k in path:
+                v = v[k]
+            vals.append(float(v))
+        return round(statistics.median(vals), 2)
+
+    model_fps, model_ms = med(("model_only", "fps")), med(("model_only", "latency_ms_p50"))
+    res: dict[str, Any] = {
+        "walk": str(walk),
+        "model": str(model),
+        "timed_frames": timed,
+        "reps": rows,
+        "model_only_fps": model_fps,
+        "model_only_latency_ms": model_ms,
+        "model_only_latency_p95_ms": med(("model_only", "latency_ms_p95")),
+        "pipeline_fps": med(("pipeline", "fps")),
+        "pipeline_video_fps": med(("pipeline_video", "fps")),
+        "glass_to_cue_p50_ms": med(("pipeline", "glass_to_cue_ms", "p50")),
+        "glass_to_cue_p95_ms": med(("pipeline", "glass_to_cue_ms", "p95")),
+        "glass_to_feedback_p50_ms": med(("pipeline", "glass_to_feedback_ms", "p50")),
+        "glass_to_feedback_p95_ms": med(("pipeline", "glass_to_feedback_ms", "p95")),
+        "memory": mem,
+        "realtime": real,
+    }
+    res["throughput_ratio"] = round(res["pipeline_fps"] / model_fps, 3)
+    res["throughput_ratio_video"] = round(res["pipeline_video_fps"] / model_fps, 3)
+    res["targets"] = {
+        "throughput >= 95 % of model only": res["throughput_ratio"] >= 0.95,
+        "glass-to-cue p50 <= model + 25 ms": res["glass_to_cue_p50_ms"] <= model_ms + 25,
+        "glass-to-cue p95 <= 2 x model": res["glass_to_cue_p95_ms"] <= 2 * model_ms,
+        "memory growth <= 5 %": mem.get("rss_growth_pct", 1e9) <= 5.0,
+    }
+    return res
+
+
+def report(res: dict[str, Any]) -> str:
+    m = res["model_only_latency_ms"]
+    mem = res["memory"]
+    real = res["realtime"]
+    lines = [
+        f"model only:            {res['model_only_fps']:.1f} fps, {m:.1f} ms per frame (median), "
+        f"p95 {res['model_only_latency_p95_ms']:.1f} ms",
+        f"pipeline (cue path):   {res['pipeline_fps']:.1f} fps = {100 * res['throughput_ratio']:.0f} % "
+        f"of model only",
+        f"pipeline + video:      {res['pipeline_video_fps']:.1f} fps = "
+        f"{100 * res['throughput_ratio_video']:.0f} %",
+        f"glass-to-cue:          p50 {res['glass_to_cue_p50_ms']:.1f} ms (target <= {m + 25:.1f}), "
+        f"p95 {res['glass_to_cue_p95_ms']:.1f} ms (target <= {2 * m:.1f})",
+        f"glass-to-feedback:     p50 {res['glass_to_feedback_p50_ms']:.1f} ms, "
+        f"p95 {res['glass_to_feedback_p95_ms']:.1f} ms (every frame)",
+        f"memory over {mem['frames']} frames: {mem['rss_mb'][0][1]:.0f} -> {mem['rss_mb'][-1][1]:.0f} MB, "
+        f"growth {mem['rss_growth_pct']:+.1f} % after warm-up",
+        f"real time ({real['frames']} frames at the walk's rate): glass-to-cue p50 "
+        f"{real['glass_to_cue_ms']['p50']} ms, p95 {real['glass_to_cue_ms']['p95']} ms; "
+        f"dropped {real['dropped']['capture_queue']} frames the model had no time for",
+    ]
+    lines += [f"  [{'met' if ok else 'MISSED'}] {name}" for name, ok in res["targets"].items()]
+    return "\n".join(lines)
