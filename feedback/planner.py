@@ -132,6 +132,7 @@ def plan(
     plane = ransac_plane(sample, RansacParams(iterations=80, inlier_m=0.05, max_tilt_deg=30.0), up)
     if plane is None:
         return none
+    plane = _standing_level(plane, ground_pts, up)
     right, fwd, upv = ground_frame(plane)
     x = pts[..., 0] * right[0] + pts[..., 1] * right[1] + pts[..., 2] * right[2]
     f = pts[..., 0] * fwd[0] + pts[..., 1] * fwd[1] + pts[..., 2] * fwd[2]
@@ -214,6 +215,25 @@ def plan(
     lower = valid[valid.shape[0] // 2 :]
     confidence = float(min(1.0, plane.inliers / max(len(sample), 1)) * lower.mean())
     return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path)
+
+
+def _standing_level(plane: Plane, ground: np.ndarray, up: np.ndarray | None) -> Plane:
+    """The level the walker stands on: the nearest visible ground, not the biggest.
+
+    RANSAC keeps the plane with the most inliers; when a drop-off or a step is 2-3 m ahead,
+    the level beyond it can fill most of the visible ground and win, or a compromise tilted
+    between both levels can, and the edge vanishes. The orientation comes from gravity when
+    the camera has an IMU (else RANSAC's normal), and the height from the median of the
+    nearest 0.6 m of visible ground (Nx3 camera-frame points).
+    """
+    n = plane.normal if up is None else up / np.linalg.norm(up)
+    along = ground[:, 2]
+    z0 = float(np.percentile(along, 2))
+    band = ground[along <= z0 + 0.6]
+    if len(band) < 30:
+        return plane
+    d = float(np.median(band @ n))
+    return Plane(n, d, plane.inliers)
 
 
 def _cell_polar(

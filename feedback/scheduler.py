@@ -1,12 +1,14 @@
 """Cue scheduling: what to say or sound, when, and what to keep quiet about.
 
-Priorities: stop / imminent obstacle > drop-off and curb > direction > info. Each kind has a
-minimum interval (from the profile) and hysteresis: a warning fires when a hazard comes within
-`warn_m` and re-arms only when it has moved beyond `warn_m + rearm_m` or been gone for a
-while, so a curb seen flickering at 2.9-3.1 m is announced once. Speech never overlaps: while a
-spoken cue is playing, lower-priority cues wait (and are dropped if stale); a higher-priority
-cue interrupts. States: starting, guiding, warning, stopped, perception lost. Losing perception
-(no scene for `lost_after_s`) produces one `lost` cue; regaining it an `info` cue.
+Priorities: stop / imminent obstacle (and perception lost) > drop-off and curb > an obstacle
+ahead > direction > info, so a drop-off seen while an obstacle warning is still being spoken
+cuts in. Each kind has a minimum interval (from the profile) and hysteresis: a warning fires
+when a hazard comes within `warn_m` and re-arms only when it has moved beyond
+`warn_m + rearm_m` or been gone for a while, so a curb seen flickering at 2.9-3.1 m is
+announced once. Speech never overlaps: while a spoken cue is playing, lower-priority cues wait
+(and are dropped if stale); a higher-priority cue interrupts. States: starting, guiding,
+warning, stopped, perception lost. Losing perception (no scene for `lost_after_s`) produces
+one `lost` cue; regaining it an `info` cue.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from feedback.planner import Scene
 from feedback.profile import FeedbackProfile
 
 KINDS = ("direction", "curb", "dropoff", "obstacle", "stop", "lost", "info")
-PRIORITY = {"stop": 0, "lost": 0, "obstacle": 1, "dropoff": 1, "curb": 1, "direction": 2, "info": 3}
+PRIORITY = {"stop": 0, "lost": 0, "dropoff": 1, "curb": 1, "obstacle": 2, "direction": 3, "info": 4}
 
 
 class State(enum.Enum):
@@ -77,8 +79,14 @@ class Scheduler:
         lost_after_s: float = 0.3,
         rearm_m: float = 0.75,
         forget_s: float = 1.5,
+        confirm: tuple[int, float] = (3, 0.5),
     ) -> None:
+        """confirm: a curb or drop-off is warned only once seen within warn_m in this many
+        frames within this many seconds (stereo noise makes one-frame phantom steps; a real
+        edge is seen frame after frame, so this costs a few centimetres of lead)."""
         self.p = profile
+        self.confirm_n, self.confirm_s = confirm
+        self._sightings: dict[str, list[float]] = {"curb": [], "dropoff": []}
         self.lost_after_s = lost_after_s
         self.rearm_m = rearm_m
         self.forget_s = forget_s
@@ -190,9 +198,17 @@ class Scheduler:
                 hz is None and t_s - self._last_seen.get(kind, -1e9) > self.forget_s
             ):
                 self._armed[kind] = True
+            confirmed = True
+            if kind in self._sightings:
+                seen = self._sightings[kind]
+                if hz is not None and hz.distance_m <= p.warn_m:
+                    seen.append(t_s)
+                seen[:] = [x for x in seen if t_s - x <= self.confirm_s]
+                confirmed = len(seen) >= self.confirm_n
             if (
                 hz is not None
                 and hz.distance_m <= p.warn_m
+                and confirmed
                 and self._armed[kind]
                 and self._due(kind, t_s, p.intervals.warning_s)
             ):

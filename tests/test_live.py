@@ -269,3 +269,12 @@ def test_the_live_benchmark_runs_and_reports_every_target(tmp_path: Path, capsys
     assert res["realtime"]["frames"] > 0  # one pass of the sample walk at its own pace
     text = capsys.readouterr().out
     assert "glass-to-cue" in text and "of model only" in text
+
+
+def test_record_keeps_the_walk_beside_the_cues(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    args = ["run", "--fast", "--frames", "12", "--record", "--no-video", "--out", str(out), "-q"]
+    assert main(args) == 0
+    walk = Walk.open(out / "walk")
+    assert len(walk) == 12 and walk.frame(0).depth.shape == (240, 320)
+    assert not (out / "overlay.mp4").exists()

@@ -131,3 +131,25 @@ def test_config_validation_names_the_field() -> None:
     ):
         from_dict(PlannerConfig, {"field_deg": 200}, "profile.yaml")
     assert PlannerConfig().stop_m == 1.0
+
+
+def test_a_close_drop_off_is_seen_though_the_street_below_fills_the_view() -> None:
+    # 2 m ahead most of the visible ground is the lower street: the walker's level must still
+    # be the one under the feet, and the edge reported where it is
+    depth, trav, _curb, _obst, g = scene(drop_y=2.0, drop_m=0.15)
+    s = plan(depth, K, trav, None, None, gravity=g)
+    assert abs(-s.plane.d - HEIGHT) < 0.02  # type: ignore[union-attr]
+    d = s.nearest("dropoff")
+    assert d is not None and abs(d.distance_m - 2.0) < 0.25
+
+
+def test_far_depth_noise_does_not_push_a_near_edge_out() -> None:
+    # stereo-like noise growing with z^2 beyond 3.5 m makes spurious steps far away in some
+    # columns; the edge 2.5 m ahead is still reported at 2.5 m, not at the noise
+    depth, trav, _curb, _obst, g = scene(drop_y=2.5)
+    rng = np.random.default_rng(0)
+    far = np.nan_to_num(depth) > 3.5
+    depth = depth + np.where(far, rng.normal(0, 0.03, depth.shape) * depth**2, 0).astype(np.float32)
+    s = plan(depth, K, trav, None, None, gravity=g)
+    d = s.nearest("dropoff")
+    assert d is not None and abs(d.distance_m - 2.5) < 0.25

@@ -102,7 +102,8 @@ def test_losing_and_regaining_perception() -> None:
 
 def test_warnings_only_at_verbosity_zero_and_repeat_last() -> None:
     s = Scheduler(load_feedback_profile("expert"))
-    cues = run(s, [sc(best=30.0)] * 30 + [sc(hazards=[Hazard("dropoff", 2.0, -20.0, -0.2)])])
+    drop = sc(hazards=[Hazard("dropoff", 2.0, -20.0, -0.2)])
+    cues = run(s, [sc(best=30.0)] * 30 + [drop] * 3)
     assert [c.kind for c in cues] == ["dropoff"] and cues[0].text == "drop-off"
     again = s.repeat_last(5.0, 99)
     assert again is not None and again.text == "drop-off" and again.interrupt
@@ -121,3 +122,13 @@ def test_direction_styles() -> None:
         direction_words(-12.0, "leftright") == "slightly left"
         and direction_words(40.0, "leftright") == "bear right"
     )
+
+
+def test_a_one_frame_phantom_step_is_not_warned_a_real_one_is() -> None:
+    s = Scheduler(load_feedback_profile("default"))
+    curb = sc(hazards=[Hazard("step", 2.6, 5.0, 0.12)])
+    quiet = sc()
+    flicker = [quiet] * 20 + [curb] + [quiet] * 10 + [curb, quiet, quiet, quiet, curb]
+    scenes = flicker + [quiet] * 10 + [curb] * 3  # flickers, never 3 sightings in 0.5 s; then real
+    cues = [c for c in run(s, scenes) if c.kind == "curb"]
+    assert [c.frame for c in cues] == [len(scenes) - 1]  # warned on the third sighting
