@@ -242,7 +242,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     Segmenter(model)  # a bad model file is an error now, before the camera opens
-    loop = LiveLoop(lambda: create_camera(args.camera, **options), lambda: Segmenter(model), opts)
+    # spin=False: idle onnxruntime threads sleep and leave the cores to the other stages
+    loop = LiveLoop(
+        lambda: create_camera(args.camera, **options), lambda: Segmenter(model, spin=False), opts
+    )
     res = loop.run()
     for n in res.notices:
         print(f"notice: {n}", file=sys.stderr)
