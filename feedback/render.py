@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from feedback.audio import Sounds, earcon, speech, tone
+from feedback.audio import Sounds, earcon, tone
 from feedback.haptics import Sink, pulses_for
 from feedback.planner import Scene
 from feedback.profile import FeedbackProfile
@@ -100,15 +100,14 @@ class CueRenderer:
 class SpeechThread:
     """Synthesises speech off the caller's thread, then mixes it (for the live loop).
 
-    `warm(texts)` synthesises phrases ahead of need (the fixed ones: stop, lost, directions),
-    so most cues find their speech cached. A phrase that is synthesised after a newer one was
-    queued is dropped: stale speech is worse than none.
+    The live loop synthesises the fixed phrases (stop, lost, directions) before a walk, so most
+    cues find their speech cached. When a newer cue is already waiting, the speech of a cue
+    that has sounded otherwise (its earcon or pulse) is skipped: stale speech is worse than none.
     """
 
     def __init__(self, renderer: CueRenderer) -> None:
         self.r = renderer
         self._q: queue.Queue[tuple[Cue, float, bool] | None] = queue.Queue()
-        self._warm: list[str] = []
         self._thread = threading.Thread(target=self._run, name="speech", daemon=True)
         self.errors: list[str] = []
         renderer._speak = self.submit
@@ -117,23 +116,9 @@ class SpeechThread:
     def submit(self, c: Cue, t_s: float, first: bool = False) -> None:
         self._q.put((c, t_s, first))
 
-    def warm(self, texts: list[str]) -> None:
-        self._warm.extend(texts)
-
     def _run(self) -> None:
-        p = self.r.p
         while True:
-            try:
-                item = self._q.get(timeout=0.05)
-            except queue.Empty:
-                if self._warm:
-                    text = self._warm.pop(0)
-                    try:
-                        speech(text, p.speech_rate_wpm, p.voice)
-                    except Exception as exc:  # speech missing is a notice, once
-                        self.r.sounds.notice(str(exc))
-                        self._warm.clear()
-                continue
+            item = self._q.get()
             if item is None:
                 return
             c, t_s, first = item
