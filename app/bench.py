@@ -121,7 +121,10 @@ def run_feedback_suite(args: argparse.Namespace) -> int:
         if frac is not None
         else "no curb or drop-off approached"
     )
-    print(f"false curb/drop-off warnings: {res['false_warnings_per_min']:.2f} per minute")
+    print(
+        f"false curb/drop-off warnings: {res['false_warnings_per_min']:.2f} per minute "
+        f"(against the route's hazards alone: {res['false_warnings_route_only_per_min']:.2f})"
+    )
     if res["direction_error_median_deg"] is not None:
         print(
             f"walkable direction vs the route 3 m ahead: median error {res['direction_error_median_deg']:.1f} deg"

@@ -4,7 +4,10 @@ Synthetic walks know every height step on the route (curbs, drop-offs, steps, ea
 distance) and the walker's route, so for each walk (seeds x camera profiles) it measures:
 - warnings: an approach to a curb or drop-off is warned in time when a curb/drop-off/step cue
   came while the walker was at least 2.0 m before it (and at most warn_m + 2 m);
-- false warnings per minute: curb/drop-off cues with no such hazard within warn_m + 1 m ahead;
+- false warnings per minute: curb/drop-off cues with no route hazard within warn_m + 1 m ahead
+  and no height edge of the world (the true walking surface changing by 6 cm or more) within
+  0.6 m of the warned distance along the warned bearing: an edge the route turns away from
+  before reaching it (a sidewalk's far side) is real. The route-only count is reported too;
 - direction error: the planner's tracked bearing against the route's own direction 3 m ahead
   (the ground-truth free path), median over frames where the planner found ground;
 - time: planner + scheduler per frame (ms), from the masks and depth to the cues.
@@ -41,6 +44,30 @@ class WalkResult:
     minutes: float
     direction_errors: list[float]
     ms: list[float]
+    false_route_only: int = 0  # counted against the route's hazards alone
+
+
+def _edge_there(
+    cam: SyntheticCamera,
+    pose: np.ndarray,
+    bearing_deg: float | None,
+    distance_m: float | None,
+    within_m: float = 0.6,
+    edge_m: float = 0.06,
+) -> bool:
+    """Whether the world's true walking surface has a height edge where a cue points."""
+    world = cam.world
+    if world is None or bearing_deg is None or distance_m is None:
+        return False
+    fwd = pose[:2, 2] / max(float(np.linalg.norm(pose[:2, 2])), 1e-9)
+    a = math.radians(-bearing_deg)  # bearings are positive to the right (clockwise)
+    d = np.array(
+        [fwd[0] * math.cos(a) - fwd[1] * math.sin(a), fwd[0] * math.sin(a) + fwd[1] * math.cos(a)]
+    )
+    r = np.arange(max(0.0, distance_m - within_m), distance_m + within_m, 0.05)
+    xy = pose[:2, 3][None] + r[:, None] * d[None]
+    z = world.ground_z(xy[:, 0], xy[:, 1])
+    return bool(len(z) and float(z.max() - z.min()) >= edge_m)
 
 
 def _route_bearing(
@@ -65,6 +92,7 @@ def run_walk(
     cam = SyntheticCamera(profile, seed=seed, frames=frames, width=size[0], height=size[1])
     sched, tracker = Scheduler(fp), Tracker()
     cues: list[tuple[float, str]] = []  # (route distance at the cue, kind)
+    edge_seen: list[bool] = []  # per curb/drop-off cue: a world height edge where it points
     errors: list[float] = []
     ms: list[float] = []
     s_first = s_last = 0.0
@@ -76,25 +104,30 @@ def run_walk(
             s_first = s_first if f.index else s_m
             s_last = s_m
             assert f.labels is not None
-            t0 = time.perf_counter()
             role = {
                 r: np.isin(f.labels, labels.role_ids(r))
                 for r in ("traversable", "curb", "obstacle")
             }
+            road = f.labels == labels.id_of("road")
+            t0 = time.perf_counter()  # from the masks (the runtime's output) to the cues
             scene = plan(
                 f.depth,
                 f.intrinsics,
                 role["traversable"],
                 role["curb"],
                 role["obstacle"],
-                f.labels == labels.id_of("road"),
+                road,
                 f.imu.gravity if f.imu else None,
             )
             if scene.ok:
                 scene.best_bearing_deg = tracker.update(scene)
             new = sched.update(f.t_s, f.index, scene)
             ms.append(1000 * (time.perf_counter() - t0))
-            cues += [(s_m, c.kind) for c in new if c.kind in (*WARN_KINDS, "step")]
+            for c in new:
+                if c.kind in (*WARN_KINDS, "step"):
+                    cues.append((s_m, c.kind))
+                if c.kind in WARN_KINDS:
+                    edge_seen.append(_edge_there(cam, f.meta["pose"], c.bearing_deg, c.distance_m))  # type: ignore[arg-type]
             truth = _route_bearing(cam, f.meta["pose"], s_m)  # type: ignore[arg-type]
             if truth is not None and scene.best_bearing_deg is not None:
                 errors.append(abs(scene.best_bearing_deg - truth))
@@ -103,13 +136,15 @@ def run_walk(
     warned = sum(
         any(h.s_m - (fp.warn_m + 2.0) <= s <= h.s_m - 2.0 for s, _k in cues) for h in approach
     )
-    false = sum(
+    off_route = [
         not any(0.0 <= h.s_m - s <= fp.warn_m + 1.0 for h in hazards)
         for s, k in cues
         if k in WARN_KINDS
-    )
+    ]
+    false_route = sum(off_route)
+    false = sum(o and not e for o, e in zip(off_route, edge_seen, strict=True))
     minutes = frames / cam.fps / 60.0
-    return WalkResult(profile, seed, len(approach), warned, false, minutes, errors, ms)
+    return WalkResult(profile, seed, len(approach), warned, false, minutes, errors, ms, false_route)
 
 
 def run(
@@ -140,6 +175,9 @@ def run(
         "false_warnings_per_min": sum(r.false_warnings for r in results) / minutes
         if minutes
         else None,
+        "false_warnings_route_only_per_min": sum(r.false_route_only for r in results) / minutes
+        if minutes
+        else None,
         "direction_error_median_deg": statistics.median(errors) if errors else None,
         "ms_per_frame_median": statistics.median(ms) if ms else None,
         "ms_per_frame_p95": float(np.percentile(ms, 95)) if ms else None,
@@ -150,6 +188,7 @@ def run(
                 "approaches": r.approaches,
                 "warned": r.warned,
                 "false_warnings": r.false_warnings,
+                "false_warnings_route_only": r.false_route_only,
                 "direction_error_median_deg": statistics.median(r.direction_errors)
                 if r.direction_errors
                 else None,
