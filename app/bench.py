@@ -61,6 +61,14 @@ def bench_synth(frames: int) -> list[dict[str, Any]]:
     return results
 
 
+def _write_json(path: str | None, results: object) -> int:
+    """With --json, the results as JSON too; the suite's exit status."""
+    if path:
+        Path(path).write_text(json.dumps(results, indent=1))
+        print(f"wrote {path}")
+    return 0
+
+
 def run_bench(args: argparse.Namespace) -> int:
     if args.suite == "models":
         return run_models_suite(args)
@@ -69,17 +77,15 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.suite == "live":
         return run_live_suite(args)
     where = _pin_one_core()
-    print(f"assist bench --suite {args.suite}: {where}, {args.frames} frames per case")
-    results = bench_synth(args.frames)
+    frames = args.frames or 40
+    print(f"assist bench --suite {args.suite}: {where}, {frames} frames per case")
+    results = bench_synth(frames)
     print(f"{'profile':<9} {'size':>9} {'ms median':>10} {'ms p90':>8} {'frames/s':>9}")
     for r in results:
         print(
             f"{r['profile']:<9} {r['width']}x{r['height']:<5} {r['ms_median']:>10.1f} {r['ms_p90']:>8.1f} {r['fps']:>9.1f}"
         )
-    if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=1))
-        print(f"wrote {args.json}")
-    return 0
+    return _write_json(args.json, results)
 
 
 def run_models_suite(args: argparse.Namespace) -> int:
@@ -93,14 +99,9 @@ def run_models_suite(args: argparse.Namespace) -> int:
     )
     print(format_table(peak, entries))
     print(f"(benchmark took {time.perf_counter() - t0:.0f} s)")
-    if args.json:
-        Path(args.json).write_text(
-            json.dumps(
-                {"peak": peak, "threads": threads, "entries": entries_json(entries)}, indent=1
-            )
-        )
-        print(f"wrote {args.json}")
-    return 0
+    return _write_json(
+        args.json, {"peak": peak, "threads": threads, "entries": entries_json(entries)}
+    )
 
 
 def run_feedback_suite(args: argparse.Namespace) -> int:
@@ -108,7 +109,7 @@ def run_feedback_suite(args: argparse.Namespace) -> int:
     from devices.profiles import profile_names
 
     seeds = args.seeds or [11, 12, 13]
-    frames = args.frames if args.frames != 40 else 300
+    frames = args.frames or 300
     res = run(seeds, profile_names(), frames, (320, 240), args.profile)
     print(
         f"assist bench --suite feedback: {res['walks']} synthetic walks ({len(seeds)} seeds x every camera "
@@ -132,10 +133,7 @@ def run_feedback_suite(args: argparse.Namespace) -> int:
     print(
         f"planner + scheduler: {res['ms_per_frame_median']:.2f} ms per frame median, p95 {res['ms_per_frame_p95']:.2f} ms"
     )
-    if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=1))
-        print(f"wrote {args.json}")
-    return 0
+    return _write_json(args.json, res)
 
 
 def run_live_suite(args: argparse.Namespace) -> int:
@@ -145,7 +143,7 @@ def run_live_suite(args: argparse.Namespace) -> int:
 
     walk = Path(args.walk) if args.walk else SAMPLE_WALK
     model = Path(args.model) if args.model else default_model()
-    frames = args.frames if args.frames != 40 else 10000
+    frames = args.frames or 10000
     print(
         f"assist bench --suite live: {walk.name}, {model.name}, {os.cpu_count()} cores; "
         f"{args.reps} alternating model-only / pipeline runs, then {frames} frames for memory",
@@ -155,7 +153,4 @@ def run_live_suite(args: argparse.Namespace) -> int:
     res = run(model, walk, frames, args.reps, args.profile)
     print(report(res))
     print(f"(benchmark took {time.perf_counter() - t0:.0f} s)")
-    if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=1))
-        print(f"wrote {args.json}")
-    return 0
+    return _write_json(args.json, res)

@@ -241,7 +241,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         total_frames=total,
         progress=not args.quiet,
     )
-    Segmenter(model)  # a bad model file is an error now, before the camera opens
     # spin=False: idle onnxruntime threads sleep and leave the cores to the other stages
     loop = LiveLoop(
         lambda: create_camera(args.camera, **options), lambda: Segmenter(model, spin=False), opts
@@ -862,7 +861,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--frames",
         type=int,
-        default=40,
         help="synth: frames timed per case [40]; feedback: frames per walk [300]; "
         "live: frames of the memory run [10000]",
     )

@@ -33,7 +33,6 @@ import collections
 import contextlib
 import json
 import logging
-import math
 import sys
 import threading
 import time
@@ -214,7 +213,6 @@ class LiveLoop:
         self._camera_down: str | None = None
         self._model_down: str | None = None
         self._cap_of: dict[int, float] = {}  # frame index -> capture stamp (recent frames)
-        self._fed: set[int] = set()  # cues whose first output has been measured
         self._tick_cues: set[int] = set()  # cues the watchdog made, with no frame of their own
         self._last_seg_wall: float | None = None
         self._frame_why: str | None = None  # why the latest frame gave no scene, if known
@@ -376,13 +374,13 @@ class LiveLoop:
     # -- feedback and watchdog -------------------------------------------------------------
 
     def _cue_out(self, cue: Cue) -> None:
-        """The renderer handed `cue`'s first sound or pulse to an output: glass-to-cue."""
+        """The renderer handed `cue`'s first sound or pulse to an output: glass-to-cue.
+
+        Called once per cue (the renderer reports only the first output), possibly from the
+        speech thread; cues the watchdog made have no frame of their own and are not timed.
+        """
         now = time.perf_counter()
         with self._lock:
-            key = id(cue)
-            if key in self._fed:
-                return
-            self._fed.add(key)
             cap = self._cap_of.get(cue.frame)
         if cap is not None and cue.kind != "lost" and id(cue) not in self._tick_cues:
             self.glass_to_cue.append((now - cap) * 1000.0)
@@ -436,9 +434,8 @@ class LiveLoop:
                         last_index = f.index
                         with self._lock:
                             self._cap_of[f.index] = job.cap
-                            if len(self._cap_of) > 512:
-                                for k in sorted(self._cap_of)[:256]:
-                                    del self._cap_of[k]
+                            if len(self._cap_of) > 512:  # keep the recent ones (insertion order)
+                                del self._cap_of[next(iter(self._cap_of))]
                         fb0 = time.perf_counter()
                         why = job.error and "vision stopped, stop and wait"
                         if job.seg is not None:
@@ -829,6 +826,4 @@ def format_summary(r: RunResult) -> str:
         f"{s['cues']} cues ({kinds}); glass-to-cue p50 {g['p50']} ms, p95 {g['p95']} ms",
         f"faults: {faults}",
     ]
-    if not math.isfinite(float(s["session_s"])):
-        lines.append("session time unknown")
     return "\n".join(lines)

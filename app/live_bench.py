@@ -65,7 +65,7 @@ def model_only(model: Path, walk: Path, frames: int, spin: bool = True) -> dict[
 def pipeline(
     model: Path,
     walk: Path,
-    frames: int,
+    frames: int | None,
     video: bool,
     fast: bool = True,
     profile: str = "default",
@@ -77,7 +77,7 @@ def pipeline(
             out=Path(tmp),
             profile=load_feedback_profile(profile),
             fast=fast,
-            frames=frames if fast else None,
+            frames=frames,
             video=video,
             live_audio=False,
             fps=meta.fps,
@@ -118,7 +118,7 @@ def pipeline(
         "faults": {k: v for k, v in s["faults"].items() if v},
     }
     if memory and samples:
-        base_n = max(frames // 10, 1)
+        base_n = max((frames or 0) // 10, 1)
         base = next((mb for n, mb in samples if n >= base_n), samples[0][1])
         out["rss_mb"] = [(n, round(mb, 1)) for n, mb in samples]
         out["rss_growth_pct"] = round(100.0 * (samples[-1][1] - base) / base, 2)
@@ -146,7 +146,7 @@ def run(
             flush=True,
         )
     mem = pipeline(model, walk, frames, video=True, profile=profile, memory=True)
-    real = pipeline(model, walk, 0, video=True, fast=False, profile=profile)
+    real = pipeline(model, walk, None, video=True, fast=False, profile=profile)  # one pass
 
     def med(path: tuple[str, ...]) -> float:
         vals = []

@@ -213,10 +213,6 @@ class WavStream(Sounds):
         self._w.writeframes(pcm.tobytes())
         self._head = end
 
-    @property
-    def written_s(self) -> float:
-        return self._head / RATE
-
     def close(self, end_s: float = 0.0) -> None:
         """Write what is left (to `end_s` or the last sound's end) and close the file."""
         if self._closed:

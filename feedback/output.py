@@ -50,7 +50,6 @@ class LiveOutput:
         self._pos = 0  # samples handed to the device
         self._stream: Any = None
         self._last_callback = 0.0
-        self._opened_at = 0.0
         self.error: str | None = None
         self.underflows = 0
         self.latency_s = 0.0
@@ -69,7 +68,7 @@ class LiveOutput:
             finished_callback=self._finished,
         )
         self._stream.start()
-        self._opened_at = self._last_callback = self.clock()
+        self._last_callback = self.clock()
         self.latency_s = float(getattr(self._stream, "latency", 0.0) or 0.0)
 
     def _callback(self, outdata: np.ndarray, frames: int, time_info: Any, status: Any) -> None:
@@ -154,10 +153,8 @@ class Tee(Sounds):
         self.now_s = now_s
         self.balance = wav.balance
         self.notices = wav.notices
-        self.sounds = 0
 
     def add(self, t_s: float, stereo: np.ndarray) -> None:
         self.wav.add(t_s, stereo)
-        self.sounds += 1
         if self.live is not None and self.live.error is None:
             self.live.play(stereo, t_s - self.now_s())

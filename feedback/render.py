@@ -48,36 +48,33 @@ class CueRenderer:
         self.haptics = haptics
         self.motors = motors
         self.on_output = on_output
-        self._speak = speak or self.speak_now
+        self.speak = speak or self.speak_now  # SpeechThread puts its own here
         self._next_tone = 0.0
 
-    def _out(self, cue: Cue, first: bool) -> bool:
-        """Report `cue` as out on its first output; returns False (no longer the first)."""
-        if first and self.on_output is not None:
-            self.on_output(cue)
-        return False
-
     def cue(self, c: Cue, t_s: float) -> None:
-        p, first = self.p, True
-        if p.modalities.haptics and self.haptics is not None:
+        p = self.p
+        haptics = self.haptics if p.modalities.haptics else None
+        if haptics is not None:
             for pulse in pulses_for(c, self.motors, p.haptic_intensity):
-                self.haptics.send(pulse)
-            first = self._out(c, first)
+                haptics.send(pulse)
         earcon_played = p.modalities.sound and c.kind in ("curb", "dropoff")
         if earcon_played:
             step = -1.0 if c.kind == "dropoff" else 1.0
             self.sounds.add_mono(t_s, earcon(c.kind, step), c.bearing_deg, 0.0)
-            first = self._out(c, first)
+        # out now: a pulse, an earcon, or nothing more to come (a silent profile)
+        out_now = haptics is not None or earcon_played or not p.modalities.speech
+        if out_now and self.on_output is not None:
+            self.on_output(c)
         if p.modalities.speech:
-            self._speak(c, t_s + (EARCON_LEAD_S if earcon_played else 0.0), first)
-        else:
-            self._out(c, first)  # a silent profile: the cue is out when it is decided
+            self.speak(c, t_s + (EARCON_LEAD_S if earcon_played else 0.0), not out_now)
 
     def speak_now(self, c: Cue, t_s: float, first: bool = False) -> None:
-        """Synthesise and mix `c.text` at t_s (blocking; cached per phrase)."""
+        """Synthesise and mix `c.text` at t_s (blocking; cached per phrase); `first`: this
+        speech is the cue's first output."""
         p = self.p
         self.sounds.add_speech(t_s, c.text, p.speech_rate_wpm, p.voice, p.speech_gain_db)
-        self._out(c, first)
+        if first and self.on_output is not None:
+            self.on_output(c)
 
     def frame(self, scene: Scene, t_s: float) -> None:
         """The continuous sonification for one frame's scene (rate-limited by itself)."""
@@ -110,7 +107,7 @@ class SpeechThread:
         self._q: queue.Queue[tuple[Cue, float, bool] | None] = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="speech", daemon=True)
         self.errors: list[str] = []
-        renderer._speak = self.submit
+        renderer.speak = self.submit
         self._thread.start()
 
     def submit(self, c: Cue, t_s: float, first: bool = False) -> None:

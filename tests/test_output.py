@@ -53,7 +53,10 @@ def test_no_output_device_falls_back_to_wav_with_one_line_notice() -> None:
 
 
 def test_this_machine_has_no_sound_card_and_says_so() -> None:
-    pytest.importorskip("sounddevice", exc_type=ImportError)
+    try:
+        import sounddevice  # noqa: F401
+    except (ImportError, OSError) as exc:  # OSError: PortAudio itself is missing
+        pytest.skip(f"sounddevice cannot load here ({exc})")
     out, notice = open_live_output()  # the real sounddevice and PortAudio, no device here
     if out is not None:
         out.close()
