@@ -103,6 +103,21 @@ class ModelMeta:
             ) from None
 
 
+def class_argmax(logits: np.ndarray) -> np.ndarray:
+    """uint8 hxw index of the largest of CxHxW logits (first on ties, as `argmax(axis=0)`).
+
+    A running maximum over the C planes: each step is one contiguous pass, 2-3x faster than
+    numpy's argmax over the outer axis, which walks the logits with a stride of h*w.
+    """
+    best = logits[0].copy()
+    idx = np.zeros(best.shape, np.uint8)
+    for c in range(1, logits.shape[0]):
+        better = logits[c] > best
+        idx[better] = c
+        np.maximum(best, logits[c], out=best)
+    return idx
+
+
 @dataclass
 class Segmentation:
     """Per-pixel result at the frame's resolution.
@@ -193,7 +208,7 @@ class Segmenter:
             raise ValueError(f"expected uint8 HxWx3 RGB, got {rgb.dtype} {rgb.shape}")
         t0 = time.perf_counter()
         logits = self.logits(self.preprocess(rgb))[0]
-        small = logits.argmax(axis=0).astype(np.uint8)
+        small = class_argmax(logits)
         h, w = rgb.shape[:2]
         classes = (
             cv2.resize(small, (w, h), interpolation=cv2.INTER_NEAREST)

@@ -5,7 +5,7 @@ import torch
 from assist.export import export_onnx, load_checkpoint, quantize_int8, save_checkpoint
 from assist.models import create_model, model_names
 from assist.models.stats import count_macs, count_params
-from assist.runtime import ModelError, ModelMeta, Segmenter
+from assist.runtime import ModelError, ModelMeta, Segmenter, class_argmax
 from devices.labels import load_label_set
 
 LABELS = load_label_set("assist")
@@ -125,3 +125,13 @@ def test_int8_keeps_metadata_and_tracks_fp32(tmp_path) -> None:  # type: ignore[
     x = calib[0]
     a, b = fp32.logits(x), int8.logits(x)
     assert np.corrcoef(a.ravel(), b.ravel())[0, 1] > 0.9
+
+
+def test_class_argmax_is_numpys_argmax_ties_included() -> None:
+    rng = np.random.default_rng(3)
+    logits = rng.normal(size=(28, 37, 53)).astype(np.float32)
+    logits[5, :10] = logits[2, :10] = 9.0  # ties: the first class wins, as in numpy
+    logits[27, 20:] = 99.0
+    got = class_argmax(logits)
+    assert got.dtype == np.uint8
+    assert np.array_equal(got, logits.argmax(axis=0))
