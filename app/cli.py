@@ -210,6 +210,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.camera == "replay" and not args.walk:
         args.walk = str(SAMPLE_WALK)
     options = camera_options(args, args.camera_profile)
+    if args.camera == "replay":
+        options["labels"] = False  # ground truth, if the walk has it, is not for the loop
     model = Path(args.model) if args.model else default_model()
     profile = load_feedback_profile(args.profile)
     info, fps, total = None, 15.0, args.frames

@@ -22,14 +22,6 @@ Threads joined by bounded queues:
 - outputs draws the overlay video, keeps the walk (`--record`) and shows the window (`--show`),
   off the cue path: a full queue drops overlay frames and counts them.
 
-The model is the bottleneck and onnxruntime uses every core, so the other stages yield: on
-Linux the feedback and outputs threads (and capture, when it reads a replay ahead) run at a
-nice value 10 higher (`RunOptions.background_nice`), so they take the cores in the model's gaps
-(its serial sections, and between frames) instead of pre-empting one of its threads, which holds
-up the whole parallel section. Their work is a few ms per frame, so their own latency barely
-moves. The audio device's stream and the speech thread are started from threads of normal
-priority (their threads inherit it), so sound is never starved.
-
 Nothing here raises mid-walk: every failure is caught, logged to `events.jsonl` and stderr,
 counted in `latency.json`, and the loop goes on. Outputs in the run folder: `cues.jsonl`,
 `audio.wav`, `overlay.mp4`, `latency.json`, `events.jsonl` (and `haptics.jsonl`, `walk/`).
@@ -41,13 +33,11 @@ import collections
 import contextlib
 import json
 import logging
-import os
 import sys
 import threading
 import time
 from array import array
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -156,8 +146,6 @@ class RunOptions:
     fps: float = 15.0  # the source's frame rate (the overlay video's)
     total_frames: int | None = None  # for the progress bar, when known
     progress: bool = True
-    # the stages around the model run this much nicer (Linux; 0 = same priority as the model)
-    background_nice: int = 10
 
 
 class Stages:
@@ -234,29 +222,6 @@ class LiveLoop:
         self._t_session = 0.0
         self._camera: Camera | None = None
         self._segmenter: SegmenterLike | None = None
-        self._normal: ThreadPoolExecutor | None = None  # one thread of normal priority
-        self.nice_applied: int | None = None  # the background nice value in effect, if any
-
-    def _yield_cores(self) -> None:
-        """Lower the calling thread's priority by `background_nice` (Linux: per thread).
-
-        Threads it starts later inherit the value, so sound streams are opened through
-        `_at_normal_priority` instead.
-        """
-        nice = self.o.background_nice
-        if nice <= 0 or not sys.platform.startswith("linux"):
-            return
-        try:
-            tid = threading.get_native_id()
-            os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + nice)
-            self.nice_applied = nice
-        except OSError as exc:  # a sandbox may forbid it: run at one priority
-            self.event("warning", "run", f"cannot lower the stages' priority ({exc})")
-
-    def _at_normal_priority(self, fn: Callable[[], T]) -> T:
-        """Run `fn` on a thread of the loop's starting priority and return its result."""
-        assert self._normal is not None
-        return self._normal.submit(fn).result()
 
     # -- logging ---------------------------------------------------------------------------
 
@@ -280,8 +245,6 @@ class LiveLoop:
     # -- capture ---------------------------------------------------------------------------
 
     def _capture(self) -> None:
-        if self.o.fast:  # reading a replay ahead: the model's queue is full anyway
-            self._yield_cores()
         cam, self._camera = self._camera, None
         attempt = 0
         t0_ns: int | None = None
@@ -432,7 +395,7 @@ class LiveLoop:
         wav = WavStream(str(o.out / "audio.wav"), p.volume_db, p.balance)
         live: LiveOutput | None = None
         if o.live_audio and not o.fast and (p.modalities.sound or p.modalities.speech):
-            live, notice = self._at_normal_priority(lambda: open_live_output(p.volume_db, sd=o.sd))
+            live, notice = open_live_output(p.volume_db, sd=o.sd)
             if notice:
                 self.notice(f"{notice} ({o.out / 'audio.wav'})")
         elif o.fast:
@@ -441,7 +404,6 @@ class LiveLoop:
         haptics = RecordingSink()
         renderer = CueRenderer(p, sounds, haptics, on_output=self._cue_out)
         speaker = SpeechThread(renderer) if p.modalities.speech else None
-        self._yield_cores()  # after starting the speech thread, which keeps normal priority
         self._live = live
         audio_attempt, audio_retry_at, audio_down = 0, 0.0, False
         last_index = -1
@@ -556,7 +518,7 @@ class LiveLoop:
                     audio_attempt, audio_retry_at = 0, now + BACKOFF_S[0]
                 elif live is not None and audio_down and now >= audio_retry_at:
                     try:
-                        self._at_normal_priority(live.open)
+                        live.open()
                         audio_down = False
                         self.event("info", "audio", "audio device back")
                         c = sched.alert(self._session_now(), last_index, "info", "audio back")
@@ -617,7 +579,6 @@ class LiveLoop:
     # -- outputs ---------------------------------------------------------------------------
 
     def _outputs(self) -> None:
-        self._yield_cores()
         o = self.o
         video: Any = None
         writer: WalkWriter | None = None
@@ -701,8 +662,6 @@ class LiveLoop:
                 except SpeechUnavailable as exc:
                     self.notice(str(exc))
                     break
-        self._normal = ThreadPoolExecutor(1, thread_name_prefix="assist-normal")
-        self._normal.submit(lambda: None).result()  # its thread starts now, at our priority
         self._t_start = time.perf_counter()
         threads = [
             threading.Thread(target=self._guard(fn), name=name, daemon=True)
@@ -710,21 +669,18 @@ class LiveLoop:
                 (self._capture, "capture"),
                 (self._segment, "segment"),
                 (self._outputs, "outputs"),
-                (self._feedback, "feedback"),
             )
         ]
         for th in threads:
             th.start()
         try:
-            while threads[-1].is_alive():  # feedback ends the run; the main thread waits
-                threads[-1].join(0.1)
+            self._guard(self._feedback)()
         except KeyboardInterrupt:
             self.event("info", "run", "interrupted (Ctrl-C)")
         finally:
             self.stop_event.set()
             for th in threads:
                 th.join(10.0)
-            self._normal.shutdown(wait=False)
         wall = time.perf_counter() - self._t_start
         summary = self._summary(wall)
         (o.out / "latency.json").write_text(json.dumps(summary, indent=1) + "\n")
@@ -763,7 +719,6 @@ class LiveLoop:
             if self.o.fast
             else "real time (captured when the camera delivers; full queues drop the oldest)",
             "stages_ms": stages,
-            "background_nice": self.nice_applied,  # the other stages yield the cores to the model
             "glass_to_cue_ms": percentiles(self.glass_to_cue),
             "lost_cues": self.lost_delays,
             "cues": len(self.cues),

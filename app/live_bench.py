@@ -84,7 +84,7 @@ def pipeline(
             progress=False,
         )
         loop = LiveLoop(
-            lambda: ReplayCamera(walk, realtime=not fast, loop=fast),
+            lambda: ReplayCamera(walk, realtime=not fast, loop=fast, labels=False),  # as in run
             lambda: Segmenter(model, spin=False),  # as `assist run` does
             opts,
         )

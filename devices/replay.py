@@ -22,7 +22,7 @@ class FrameSource(Protocol):
 
     def __len__(self) -> int: ...
 
-    def frame(self, index: int) -> Frame: ...
+    def frame(self, index: int, labels: bool = True) -> Frame: ...
 
     @property
     def intrinsics(self) -> Intrinsics: ...
@@ -43,12 +43,16 @@ class ReplayCamera(Camera):
 
     realtime: pace frames by their timestamps (else as fast as possible).
     loop: start again at the end; indices and timestamps keep increasing.
+    labels: read the walk's label images too, if it has them (the live loop does not need them).
     """
 
     name = "replay"
 
-    def __init__(self, walk: Path | str, realtime: bool = False, loop: bool = False) -> None:
+    def __init__(
+        self, walk: Path | str, realtime: bool = False, loop: bool = False, labels: bool = True
+    ) -> None:
         self.path = Path(walk)
+        self.labels = labels
         self.realtime = realtime
         self.loop = loop
         self.source: FrameSource | None = None
@@ -87,7 +91,7 @@ class ReplayCamera(Camera):
             k = self._pos
             self._pos += 1
             try:
-                frame = src.frame(k)
+                frame = src.frame(k, labels=self.labels)
             except WalkError as exc:
                 self.problems.append(str(exc))
                 log.warning("skipping frame: %s", exc)

@@ -239,7 +239,8 @@ class McapWalk:
             raise WalkError(f"{self.path}: frame {index}: {what} message does not decode")
         return image
 
-    def frame(self, index: int) -> Frame:
+    def frame(self, index: int, labels: bool = True) -> Frame:
+        """Frame `index`; `labels=False` leaves the label image undecoded."""
         slot = self.slots[index]
         assert slot.color is not None and slot.depth is not None
         bgr = self._decode(slot.color[1], cv2.IMREAD_COLOR, "colour", index)
@@ -248,11 +249,9 @@ class McapWalk:
             raise WalkError(
                 f"{self.path}: frame {index}: depth must be 16-bit mm, found {mm.dtype}"
             )
-        labels = None
-        if self.meta.labels is not None and slot.labels is not None:
-            labels = self._decode(slot.labels, cv2.IMREAD_UNCHANGED, "labels", index).astype(
-                np.uint8
-            )
+        ids = None
+        if self.meta.labels is not None and slot.labels is not None and labels:
+            ids = self._decode(slot.labels, cv2.IMREAD_UNCHANGED, "labels", index).astype(np.uint8)
         try:
             return Frame(
                 color=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB),
@@ -261,7 +260,7 @@ class McapWalk:
                 index=index,
                 intrinsics=self.intrinsics,
                 imu=Imu(gravity=slot.gravity) if slot.gravity is not None else None,
-                labels=labels,
+                labels=ids,
                 meta={"source": str(self.path)},
             )
         except FrameError as exc:

@@ -403,7 +403,8 @@ class Walk:
             )
         return image
 
-    def frame(self, index: int) -> Frame:
+    def frame(self, index: int, labels: bool = True) -> Frame:
+        """Frame `index`; `labels=False` leaves the label image unread (the live loop)."""
         if not 0 <= index < len(self):
             raise WalkError(
                 f"{self.path}: frame {index} out of range (walk has {len(self)} frames)"
@@ -415,14 +416,14 @@ class Walk:
                 f"{self.path}: {self.file('depth', index).relative_to(self.path)}: depth must be "
                 f"16-bit single-channel millimetres, found {mm.dtype} with {mm.ndim} dims"
             )
-        labels = None
-        if self.meta.labels is not None:
-            labels = self._read_image("labels", index, cv2.IMREAD_UNCHANGED)
-            if labels.ndim != 2:
+        ids = None
+        if self.meta.labels is not None and labels:
+            ids = self._read_image("labels", index, cv2.IMREAD_UNCHANGED)
+            if ids.ndim != 2:
                 raise WalkError(
                     f"{self.path}: {self.file('labels', index).relative_to(self.path)}: labels must be single-channel"
                 )
-            labels = labels.astype(np.uint8)
+            ids = ids.astype(np.uint8)
         imu = Imu(gravity=self.imu[index]) if index in self.imu else None
         meta: dict[str, object] = {"source": str(self.path)}
         if index in self.poses:
@@ -435,7 +436,7 @@ class Walk:
                 index=index,
                 intrinsics=self.intrinsics,
                 imu=imu,
-                labels=labels,
+                labels=ids,
                 meta=meta,
             )
         except FrameError as exc:

@@ -19,6 +19,7 @@ Pure functions plus a small temporal filter; no I/O. Steps:
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,7 +118,7 @@ def plan(
         road = None if road is None else road[::s, ::s]
     bearings = np.arange(-cfg.field_deg + cfg.bin_deg / 2, cfg.field_deg, cfg.bin_deg)
     none = Scene(False, None, bearings, np.zeros(len(bearings)), None, [], 0.0, True)
-    pts = np.nan_to_num(K.backproject(depth).astype(np.float64), nan=0.0)
+    pts = np.nan_to_num(K.backproject(depth), copy=False, nan=0.0)  # float32 HxWx3
     valid = np.isfinite(depth) & (depth > 0.1) & (depth < cfg.max_range_m)
     ground_pts = pts[valid & traversable]
     if len(ground_pts) < 60:
@@ -133,10 +134,11 @@ def plan(
     if plane is None:
         return none
     plane = _standing_level(plane, ground_pts, up)
-    right, fwd, upv = ground_frame(plane)
-    x = pts[..., 0] * right[0] + pts[..., 1] * right[1] + pts[..., 2] * right[2]
-    f = pts[..., 0] * fwd[0] + pts[..., 1] * fwd[1] + pts[..., 2] * fwd[2]
-    hgt = pts[..., 0] * upv[0] + pts[..., 1] * upv[1] + pts[..., 2] * upv[2] - plane.d
+    # ground coordinates of every pixel: right, forward, height above the plane
+    axes = np.stack(ground_frame(plane), axis=1).astype(np.float32)
+    ground = (pts.reshape(-1, 3) @ axes).reshape(*pts.shape[:2], 3)
+    x, f = ground[..., 0], ground[..., 1]
+    hgt = ground[..., 2] - np.float32(plane.d)
     # grid: columns x in [-R, R], rows f in [0, R]
     n_f = int(cfg.max_range_m / cfg.cell_m)
     n_x = 2 * n_f
@@ -228,7 +230,8 @@ def _standing_level(plane: Plane, ground: np.ndarray, up: np.ndarray | None) -> 
     """
     n = plane.normal if up is None else up / np.linalg.norm(up)
     along = ground[:, 2]
-    z0 = float(np.percentile(along, 2))
+    k = int(0.02 * (len(along) - 1))
+    z0 = float(np.partition(along, k)[k])  # the 2nd percentile of distance
     band = ground[along <= z0 + 0.6]
     if len(band) < 30:
         return plane
@@ -304,9 +307,9 @@ def _hazards(
     for kind, found in steps.items():
         nearest[kind] = Hazard(
             kind,
-            float(np.median([h.distance_m for h in found])),
-            float(np.median([h.bearing_deg for h in found])),
-            float(np.median([h.height_m for h in found])),
+            statistics.median(h.distance_m for h in found),
+            statistics.median(h.bearing_deg for h in found),
+            statistics.median(h.height_m for h in found),
         )
     return list(nearest.values())
 

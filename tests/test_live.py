@@ -10,9 +10,6 @@ model end to end.
 from __future__ import annotations
 
 import json
-import os
-import sys
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,8 +92,6 @@ class TruthSegmenter:
 
     def segment(self, frame: Frame) -> TruthSeg:
         now = time.perf_counter() - self.s["t0"]
-        if sys.platform.startswith("linux"):
-            self.s["segment_nice"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
         a, b = self.s.get("model_error", (1e9, 1e9))
         if a <= now < b:
             raise RuntimeError("fake: CUDA error: an illegal memory access")
@@ -217,29 +212,18 @@ def test_a_lost_audio_device_is_announced_and_reopened(tmp_path: Path) -> None:
     def unplug_later() -> None:
         time.sleep(1.0)
         shared_sd["at"] = time.perf_counter()
-        shared_sd["nice"] = {
-            th.name: os.getpriority(os.PRIO_PROCESS, th.native_id)
-            for th in threading.enumerate()
-            if th.native_id is not None and sys.platform.startswith("linux")
-        }
         sd.streams[0].unplug(finish=True)
 
+    import threading
+
     threading.Thread(target=unplug_later, daemon=True).start()
-    summary, cues, shared = run_with_faults(tmp_path, seconds=3.0, sd=sd)
+    summary, cues, _ = run_with_faults(tmp_path, seconds=3.0, sd=sd)
     texts = [c["text"] for c in cues]
     assert "audio lost" in texts and "audio back" in texts
     assert texts.index("audio lost") < texts.index("audio back")
     assert summary["faults"]["audio_lost"] == 1 and summary["audio"]["live"]
     assert len(sd.streams) >= 2  # reopened
     assert np.abs(sd.streams[-1].signal()).max(initial=0) > 0  # and sound again after
-    if sys.platform.startswith("linux"):
-        # the stages around the model yield the cores to it; sound and speech never do
-        base = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-        nice = shared_sd["nice"]
-        assert summary["background_nice"] == 10
-        assert nice["feedback"] == nice["outputs"] == base + 10
-        assert nice["speech"] == shared["segment_nice"] == base
-        assert [s.nice for s in sd.streams] == [base] * len(sd.streams)  # the reopened one too
 
 
 def test_assist_run_writes_the_four_outputs_with_the_real_model(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -25,6 +25,18 @@ def test_replay_returns_what_was_written(small_walk: Path) -> None:
         assert f.t_ns == g.t_ns - walk.t_ns[0]
 
 
+def test_labels_can_be_left_unread(small_walk: Path, tmp_path: Path) -> None:
+    from devices.rosbag import export_mcap
+
+    mcap = export_mcap(Walk.open(small_walk), tmp_path / "w.mcap", progress=False)
+    for source in (small_walk, mcap):
+        with ReplayCamera(source) as cam:
+            assert cam.read().labels is not None
+        with ReplayCamera(source, labels=False) as cam:
+            f = cam.read()
+        assert f.labels is None and f.depth.shape == (120, 160)
+
+
 def test_loop_keeps_indices_and_time_increasing(small_walk: Path) -> None:
     with ReplayCamera(small_walk, loop=True) as cam:
         frames = [cam.read() for _ in range(15)]

@@ -17,6 +17,7 @@ as the paper did before running the depth baselines on the glasses.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -50,10 +51,20 @@ class Plane:
 
 
 def _fit_lsq(points: np.ndarray) -> tuple[np.ndarray, float]:
+    points = points.astype(np.float64)
     c = points.mean(axis=0)
     _, _, vt = np.linalg.svd(points - c, full_matrices=False)
     n = vt[2]
     return n, float(n @ c)
+
+
+@functools.lru_cache(maxsize=16)
+def _draws(seed: int, iterations: int) -> np.ndarray:
+    """Uniform [0, 1) draws for the point triples: the same for a seed (a fit is repeatable),
+    made once (a generator costs more to create than the rest of a small fit)."""
+    draws = np.random.default_rng(seed).random((iterations, 3))
+    draws.flags.writeable = False
+    return draws
 
 
 def ransac_plane(
@@ -62,9 +73,8 @@ def ransac_plane(
     """RANSAC ground plane of Nx3 camera-frame points; `up` (unit, camera frame) constrains tilt."""
     if len(points) < 50:
         return None
-    rng = np.random.default_rng(params.seed)
     # all hypotheses at once: normals of random point triples, scored by one matrix product
-    tri = points[rng.integers(0, len(points), size=(params.iterations, 3))]
+    tri = points[(_draws(params.seed, params.iterations) * len(points)).astype(np.int64)]
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     norm = np.linalg.norm(normals, axis=1)
     ok = norm > 1e-9
@@ -77,6 +87,7 @@ def ransac_plane(
         base = base[keep]
     if len(normals) == 0:
         return None
+    normals = normals.astype(points.dtype, copy=False)  # float32 points: a float32 product
     d = np.einsum("ij,ij->i", normals, base)
     counts = (np.abs(points @ normals.T - d) < params.inlier_m).sum(axis=0)
     j = int(np.argmax(counts))

@@ -11,8 +11,6 @@ a lost device does: callbacks stop, and with `finish=True` the stream finishes b
 
 from __future__ import annotations
 
-import os
-import sys
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -69,7 +67,6 @@ class FakeOutputStream:
         self.active = False
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.nice: int | None = None  # the callback thread's nice value (Linux)
 
     def start(self) -> None:
         self.active = True
@@ -77,8 +74,6 @@ class FakeOutputStream:
         self._thread.start()
 
     def _run(self) -> None:
-        if sys.platform.startswith("linux"):  # PortAudio's thread inherits its starter's nice
-            self.nice = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
         period = self.blocksize / self.samplerate
         while not self._stop.wait(period):
             out = np.empty((self.blocksize, self.channels), np.float32)
