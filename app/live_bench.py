@@ -15,7 +15,8 @@ What it measures, on one walk (the bundled sample unless --walk) at its own reso
 - real time: one pass of the walk at its own frame rate, where frames wait in the queue
   and full queues drop the oldest, as on a live camera.
 Model-only and pipeline runs alternate `--reps` times on this shared machine; medians are
-reported, so a noisy neighbour moves both alike.
+reported, so a noisy neighbour moves both alike. Glass-to-cue percentiles pool the cues of all
+repetitions (a walk gives only a handful each), and say how many there were.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ import threading
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from app.live import LiveLoop, RunOptions
 from assist.runtime import Segmenter
@@ -111,6 +114,7 @@ def pipeline(
         "fps": s["throughput_fps"],
         "model_ms_p50": s["stages_ms"]["model"]["p50"],
         "glass_to_cue_ms": s["glass_to_cue_ms"],
+        "glass_to_cue_all_ms": [round(v, 2) for v in loop.glass_to_cue],
         "glass_to_feedback_ms": s["stages_ms"]["glass_to_feedback"],
         "stages_ms": {k: v["p50"] for k, v in s["stages_ms"].items()},
         "cues": s["cues"],
@@ -158,6 +162,7 @@ def run(
         return round(statistics.median(vals), 2)
 
     model_fps, model_ms = med(("model_only", "fps")), med(("model_only", "latency_ms_p50"))
+    cues = [v for r in rows for v in r["pipeline"]["glass_to_cue_all_ms"]]
     res: dict[str, Any] = {
         "walk": str(walk),
         "model": str(model),
@@ -168,8 +173,10 @@ def run(
         "model_only_latency_p95_ms": med(("model_only", "latency_ms_p95")),
         "pipeline_fps": med(("pipeline", "fps")),
         "pipeline_video_fps": med(("pipeline_video", "fps")),
-        "glass_to_cue_p50_ms": med(("pipeline", "glass_to_cue_ms", "p50")),
-        "glass_to_cue_p95_ms": med(("pipeline", "glass_to_cue_ms", "p95")),
+        # a walk has a few cues per repetition: their latencies are pooled over the repetitions
+        "glass_to_cue_n": len(cues),
+        "glass_to_cue_p50_ms": round(float(np.percentile(cues, 50)), 2) if cues else None,
+        "glass_to_cue_p95_ms": round(float(np.percentile(cues, 95)), 2) if cues else None,
         "glass_to_feedback_p50_ms": med(("pipeline", "glass_to_feedback_ms", "p50")),
         "glass_to_feedback_p95_ms": med(("pipeline", "glass_to_feedback_ms", "p95")),
         "memory": mem,
@@ -179,8 +186,9 @@ def run(
     res["throughput_ratio_video"] = round(res["pipeline_video_fps"] / model_fps, 3)
     res["targets"] = {
         "throughput >= 95 % of model only": res["throughput_ratio"] >= 0.95,
-        "glass-to-cue p50 <= model + 25 ms": res["glass_to_cue_p50_ms"] <= model_ms + 25,
-        "glass-to-cue p95 <= 2 x model": res["glass_to_cue_p95_ms"] <= 2 * model_ms,
+        "glass-to-cue p50 <= model + 25 ms": bool(cues)
+        and res["glass_to_cue_p50_ms"] <= model_ms + 25,
+        "glass-to-cue p95 <= 2 x model": bool(cues) and res["glass_to_cue_p95_ms"] <= 2 * model_ms,
         "memory growth <= 5 %": mem.get("rss_growth_pct", 1e9) <= 5.0,
     }
     return res
@@ -197,8 +205,9 @@ def report(res: dict[str, Any]) -> str:
         f"of model only",
         f"pipeline + video:      {res['pipeline_video_fps']:.1f} fps = "
         f"{100 * res['throughput_ratio_video']:.0f} %",
-        f"glass-to-cue:          p50 {res['glass_to_cue_p50_ms']:.1f} ms (target <= {m + 25:.1f}), "
-        f"p95 {res['glass_to_cue_p95_ms']:.1f} ms (target <= {2 * m:.1f})",
+        f"glass-to-cue:          p50 {res['glass_to_cue_p50_ms']} ms (target <= {m + 25:.1f}), "
+        f"p95 {res['glass_to_cue_p95_ms']} ms (target <= {2 * m:.1f}), "
+        f"{res['glass_to_cue_n']} cues over the repetitions",
         f"glass-to-feedback:     p50 {res['glass_to_feedback_p50_ms']:.1f} ms, "
         f"p95 {res['glass_to_feedback_p95_ms']:.1f} ms (every frame)",
         f"memory over {mem['frames']} frames: {mem['rss_mb'][0][1]:.0f} -> {mem['rss_mb'][-1][1]:.0f} MB, "
