@@ -135,3 +135,14 @@ def test_class_argmax_is_numpys_argmax_ties_included() -> None:
     got = class_argmax(logits)
     assert got.dtype == np.uint8
     assert np.array_equal(got, logits.argmax(axis=0))
+
+
+@pytest.mark.parametrize("h,w", [(30, 40), (24, 32), (17, 23), (8, 8)])
+def test_psp_bin_average_is_ceil_mode_pooling(h: int, w: int) -> None:
+    from assist.models.erfpspnet import _bin_average
+
+    x = torch.randn(1, 5, h, w)
+    for bins in (1, 2, 4, 8):
+        k = (-(-h // bins), -(-w // bins))
+        ref = torch.nn.functional.avg_pool2d(x, k, stride=k, ceil_mode=True)
+        assert torch.allclose(_bin_average(x, h, w, bins), ref, atol=1e-6)

@@ -114,6 +114,19 @@ class Encoder(nn.Module):
         return out
 
 
+def _bin_average(x: torch.Tensor, h: int, w: int, bins: int) -> torch.Tensor:
+    """Average over bins x bins cells of the h x w map (the last cells smaller when bins does
+    not divide it). One function, written three ways for onnxruntime: a global average for
+    one bin, plain pooling where the bins divide the map (ceil mode changes nothing there, and
+    onnxruntime's ceil-mode pooling with large kernels is several times slower)."""
+    if bins == 1:
+        return F.adaptive_avg_pool2d(x, 1)
+    k = (math.ceil(h / bins), math.ceil(w / bins))
+    if h % bins == 0 and w % bins == 0:
+        return F.avg_pool2d(x, k, stride=k)
+    return F.avg_pool2d(x, k, stride=k, ceil_mode=True)
+
+
 class PSPDecoder(nn.Module):
     """Pyramid pooling over 1, 2, 4 and 8 bins (kernels = the map, its half, quarter, eighth),
     each reduced to c/4 channels and up-sampled; concatenated with the map; conv; classifier."""
@@ -139,8 +152,7 @@ class PSPDecoder(nn.Module):
         h, w = int(x.shape[2]), int(x.shape[3])
         feats = [x]
         for bins, reduce in zip(self.BINS, self.reduce, strict=True):
-            k = (math.ceil(h / bins), math.ceil(w / bins))
-            pooled = F.avg_pool2d(x, k, stride=k, ceil_mode=True)
+            pooled = _bin_average(x, h, w, bins)
             feats.append(
                 F.interpolate(reduce(pooled), size=(h, w), mode="bilinear", align_corners=False)
             )
