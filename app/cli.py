@@ -230,10 +230,19 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"notice: --fast only paces replay and synthetic; {args.camera} is live",
             file=sys.stderr,
         )
+    haptics = None
+    if args.haptics:
+        from feedback.haptics import open_haptics
+
+        try:  # a device asked for and missing is an error now, like a camera, not mid-walk
+            haptics = open_haptics(args.haptics)
+        except RuntimeError as exc:
+            raise ConfigError(str(exc)) from None
     opts = RunOptions(
         out=Path(args.out),
         profile=profile,
         fast=fast,
+        haptics=haptics,
         frames=args.frames,
         video=not args.no_video,
         record=args.record,
@@ -634,6 +643,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, help="stop after this many frames")
     p.add_argument("--loop", action="store_true", help="replay: start again at the end")
     p.add_argument("--no-video", action="store_true", help="skip overlay.mp4")
+    p.add_argument(
+        "--haptics",
+        metavar="DEVICE",
+        help="live vibration for profiles with haptics: serial:PORT[@BAUD] (one line per pulse, "
+        "M<motor>:<0-255>:<ms>) or belt[:MOTORS] (feelSpace naviBelt via pybelt)",
+    )
     p.add_argument("--camera-profile", help="camera profile for live and synthetic cameras")
     p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
     p.add_argument("--serial", help="live cameras: serial number of the device to open")

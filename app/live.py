@@ -18,7 +18,9 @@ Threads joined by bounded queues:
   at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
   disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
   the cause, then `perception back` when scenes return. A lost audio device is announced the
-  same way (on haptics and in the log) and reopened with backoff.
+  same way (on haptics and in the log) and reopened with backoff. A live haptic device
+  (`RunOptions.haptics`, `--haptics`) gets each pulse at its time from its own thread; one that
+  fails is announced once (`vibration lost`) and the pulses still go to `haptics.jsonl`.
 - outputs draws the overlay video, keeps the walk (`--record`) and shows the window (`--show`),
   off the cue path: a full queue drops overlay frames and counts them.
 
@@ -52,7 +54,7 @@ from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError
 from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
-from feedback.haptics import RecordingSink
+from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
 from feedback.output import LiveOutput, Tee, open_live_output
 from feedback.planner import Scene, Tracker, plan
 from feedback.profile import FeedbackProfile
@@ -146,6 +148,7 @@ class RunOptions:
     fps: float = 15.0  # the source's frame rate (the overlay video's)
     total_frames: int | None = None  # for the progress bar, when known
     progress: bool = True
+    haptics: Sink | None = None  # a live haptic device (`--haptics`); pulses always go to the file
 
 
 class Stages:
@@ -402,7 +405,17 @@ class LiveLoop:
             self.notice("--fast replay: audio goes to audio.wav only")
         sounds = Tee(wav, live, self._session_now)
         haptics = RecordingSink()
-        renderer = CueRenderer(p, sounds, haptics, on_output=self._cue_out)
+        timed: TimedSink | None = None
+        if p.modalities.haptics and o.haptics is not None and not o.fast:
+            timed = TimedSink(o.haptics, self._session_now)
+        elif p.modalities.haptics:
+            reason = "--fast replay" if o.fast else "no --haptics device given"
+            self.notice(f"no live vibration ({reason}): pulses go to haptics.jsonl only")
+        elif o.haptics is not None:
+            self.notice(f"profile '{p.name}' has haptics off: the --haptics device stays unused")
+        out_haptics: Sink = haptics if timed is None else Fanout([haptics, timed])
+        renderer = CueRenderer(p, sounds, out_haptics, on_output=self._cue_out)
+        haptics_down = False
         speaker = SpeechThread(renderer) if p.modalities.speech else None
         self._live = live
         audio_attempt, audio_retry_at, audio_down = 0, 0.0, False
@@ -507,6 +520,13 @@ class LiveLoop:
                         )
                         self._render(renderer, c, t_tick, cues_file)
                         caption, caption_until = c.text, t_tick + 2.0
+                # the haptic device: announced once (sound and speech, where the profile has them)
+                if timed is not None and not haptics_down and not timed.healthy():
+                    haptics_down = True
+                    self.event("error", "haptics", f"vibration device lost ({timed.error})")
+                    self.counts["haptics_lost"] += 1
+                    c = sched.alert(self._session_now(), last_index, "lost", "vibration lost")
+                    self._render(renderer, c, c.t_s, cues_file)
                 # the audio device
                 if live is not None and not audio_down and not live.healthy():
                     audio_down = True
@@ -536,6 +556,8 @@ class LiveLoop:
                 speaker.close()
                 if speaker.errors:
                     self.event("error", "speech", speaker.errors[0])
+            if timed is not None:
+                timed.close()
             if live is not None:
                 self.audio_latency_ms = round(live.latency_s * 1000.0, 1)
                 self.counts["audio_underflows"] += live.underflows
@@ -739,6 +761,7 @@ class LiveLoop:
                     "no_depth_frames",
                     "feedback_errors",
                     "audio_lost",
+                    "haptics_lost",
                     "audio_underflows",
                     "late_sounds",
                 )

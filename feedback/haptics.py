@@ -8,12 +8,16 @@ pulses shorten with proximity; stop and lost every motor (a long pulse, a slow d
 Sinks: `RecordingSink` keeps the pulses (tests, `assist profile try`); `SerialSink` writes one
 line per pulse, `M<motor>:<intensity 0-255>:<duration ms>\\n`, to a microcontroller's serial
 port (pyserial, or any writable stream); `BeltSink` drives a feelSpace naviBelt through
-`pybelt` (`BeltController.vibrate_at_angle`), an optional extra.
+`pybelt` (`BeltController.vibrate_at_angle`), an optional extra. `TimedSink` sends each pulse
+to a live device at its time (`assist run --haptics serial:PORT` or `--haptics belt`).
 """
 
 from __future__ import annotations
 
+import heapq
 import json
+import threading
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import IO, Any, Protocol
 
@@ -89,6 +93,93 @@ class BeltSink:
     def send(self, pulse: Pulse) -> None:
         angle = (360.0 * pulse.motor / self.motors) % 360.0
         self.belt.vibrate_at_angle(angle, channel_index=1, intensity=round(100 * pulse.intensity))
+
+
+class TimedSink:
+    """Sends each pulse to a live device at its own time, from a thread of its own.
+
+    A cue's pattern is several pulses at later times (`pulses_for`); a device takes a pulse
+    when it is sent, so this holds each one until the session clock `now_s()` reaches its
+    `t_s`. A device that raises is marked unhealthy (`error`); later pulses are dropped, and
+    the caller announces it.
+    """
+
+    def __init__(self, device: Sink, now_s: Callable[[], float]) -> None:
+        self.device = device
+        self.now_s = now_s
+        self.error: str | None = None
+        self.sent = 0
+        self._heap: list[tuple[float, int, Pulse]] = []
+        self._seq = 0
+        self._wake = threading.Condition()
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="haptics", daemon=True)
+        self._thread.start()
+
+    def healthy(self) -> bool:
+        return self.error is None
+
+    def send(self, pulse: Pulse) -> None:
+        with self._wake:
+            heapq.heappush(self._heap, (pulse.t_s, self._seq, pulse))
+            self._seq += 1
+            self._wake.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._wake:
+                while not self._closed and (
+                    not self._heap or self._heap[0][0] > self.now_s() + 0.002
+                ):
+                    wait = self._heap[0][0] - self.now_s() if self._heap else None
+                    self._wake.wait(None if wait is None else max(0.001, wait))
+                if self._closed:
+                    return
+                _, _, pulse = heapq.heappop(self._heap)
+            if self.error is not None:
+                continue
+            try:
+                self.device.send(pulse)
+                self.sent += 1
+            except Exception as exc:  # unplugged, port closed: the caller announces it
+                self.error = f"{type(exc).__name__}: {exc}"
+
+    def close(self) -> None:
+        with self._wake:
+            self._closed = True
+            self._wake.notify()
+        self._thread.join(1.0)
+
+
+@dataclass
+class Fanout:
+    """One pulse to every sink (the recording and the live device)."""
+
+    sinks: list[Sink]
+
+    def send(self, pulse: Pulse) -> None:
+        for sink in self.sinks:
+            sink.send(pulse)
+
+
+def open_haptics(spec: str) -> Sink:
+    """A live haptic device from `serial:PORT[@BAUD]` or `belt[:MOTORS]`; raises RuntimeError
+    with a one-line reason when it cannot be opened."""
+    kind, _, arg = spec.partition(":")
+    if kind == "serial" and arg:
+        port, _, baud = arg.partition("@")
+        try:
+            return SerialSink(port, int(baud) if baud else 115200)
+        except ValueError:
+            raise RuntimeError(f"--haptics {spec}: baud rate must be a number") from None
+        except OSError as exc:  # pyserial's SerialException is an OSError
+            raise RuntimeError(f"--haptics {spec}: cannot open the port ({exc})") from None
+    if kind == "belt":
+        try:
+            return BeltSink.connect(int(arg) if arg else 16)
+        except ValueError:
+            raise RuntimeError(f"--haptics {spec}: motor count must be a number") from None
+    raise RuntimeError(f"--haptics {spec}: expected serial:PORT[@BAUD] or belt[:MOTORS]")
 
 
 def motor_for(bearing_deg: float, motors: int) -> int:

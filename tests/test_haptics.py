@@ -1,7 +1,19 @@
 import io
 import json
+import time
 
-from feedback.haptics import BeltSink, RecordingSink, SerialSink, motor_for, pulses_for
+import pytest
+
+from feedback.haptics import (
+    BeltSink,
+    Pulse,
+    RecordingSink,
+    SerialSink,
+    TimedSink,
+    motor_for,
+    open_haptics,
+    pulses_for,
+)
 from feedback.scheduler import Cue
 
 
@@ -64,3 +76,50 @@ def test_profile_try_writes_haptics_for_a_haptic_profile(tmp_path, small_walk) -
     cues = (out / "cues.jsonl").read_text().splitlines()
     pulses = (out / "haptics.jsonl").read_text().splitlines()
     assert (len(pulses) > 0) == (len(cues) > 0)
+
+
+class StampedSink:
+    """Records when each pulse reaches the device."""
+
+    def __init__(self, fail_after: int | None = None) -> None:
+        self.got: list[tuple[float, Pulse]] = []
+        self.fail_after = fail_after
+
+    def send(self, pulse: Pulse) -> None:
+        if self.fail_after is not None and len(self.got) >= self.fail_after:
+            raise OSError("device reports readiness to read but returned no data")
+        self.got.append((time.perf_counter(), pulse))
+
+
+def test_timed_sink_sends_each_pulse_at_its_time_in_order() -> None:
+    t0 = time.perf_counter()
+    dev = StampedSink()
+    sink = TimedSink(dev, lambda: time.perf_counter() - t0)
+    cue = Cue(0.1, 0, "dropoff", 0.0, 2.0, "drop-off ahead", 1)  # three pulses, 0.14 s apart
+    for p in reversed(pulses_for(cue, 8, 0.8)):  # out of order on purpose
+        sink.send(p)
+    time.sleep(0.6)
+    sink.close()
+    assert [p.t_s for _, p in dev.got] == sorted(p.t_s for p in pulses_for(cue, 8, 0.8))
+    for sent_at, p in dev.got:
+        assert sent_at - t0 >= p.t_s - 0.003  # never early
+    assert sink.healthy() and sink.sent == 3
+
+
+def test_timed_sink_marks_a_failing_device_and_drops_the_rest() -> None:
+    dev = StampedSink(fail_after=1)
+    sink = TimedSink(dev, time.perf_counter)
+    now = time.perf_counter()
+    for k in range(3):
+        sink.send(Pulse(now + 0.01 * k, 0, 1.0, 0.1))
+    time.sleep(0.2)
+    sink.close()
+    assert not sink.healthy() and "returned no data" in (sink.error or "")
+    assert len(dev.got) == 1
+
+
+def test_open_haptics_names_what_it_expected() -> None:
+    with pytest.raises(RuntimeError, match="expected serial:PORT"):
+        open_haptics("usb")
+    with pytest.raises(RuntimeError, match="baud rate must be a number"):
+        open_haptics("serial:/dev/ttyACM0@fast")

@@ -113,6 +113,7 @@ def run_with_faults(
     sd: Any = None,
     profile: str = "default",
     show: bool = False,
+    haptics: Any = None,
     **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), **faults}
@@ -126,6 +127,7 @@ def run_with_faults(
         sd=sd or FakeSoundDevice(outputs=0),
         fps=fps,
         progress=False,
+        haptics=haptics,
     )
     loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
     shared["t0"] = time.perf_counter()
@@ -278,3 +280,63 @@ def test_record_keeps_the_walk_beside_the_cues(tmp_path: Path) -> None:
     walk = Walk.open(out / "walk")
     assert len(walk) == 12 and walk.frame(0).depth.shape == (240, 320)
     assert not (out / "overlay.mp4").exists()
+
+
+class FakeSerialPort:
+    """What pyserial's Serial gives SerialSink: write(bytes); raises once 'unplugged'."""
+
+    def __init__(self, unplug_after_s: float | None = None) -> None:
+        self.lines: list[tuple[float, str]] = []
+        self.t0 = time.perf_counter()
+        self.unplug_after_s = unplug_after_s
+
+    def write(self, data: bytes) -> int:
+        now = time.perf_counter() - self.t0
+        if self.unplug_after_s is not None and now > self.unplug_after_s:
+            raise OSError("[Errno 5] Input/output error: '/dev/ttyACM0'")
+        self.lines.append((now, data.decode("ascii")))
+        return len(data)
+
+
+def test_a_haptic_profile_drives_a_live_device_pulse_by_pulse(tmp_path: Path) -> None:
+    from feedback.haptics import SerialSink
+
+    port = FakeSerialPort()
+    summary, cues, _ = run_with_faults(
+        tmp_path, seconds=3.0, profile="haptic-only", haptics=SerialSink(port)
+    )
+    recorded = (tmp_path / "run" / "haptics.jsonl").read_text().splitlines()
+    assert cues and port.lines and len(port.lines) == len(recorded)
+    assert all(line.startswith("M") and line.count(":") == 2 for _, line in port.lines)
+    assert summary["faults"]["haptics_lost"] == 0
+    assert not any("no live vibration" in n for n in summary["notices"])
+
+
+def test_a_lost_haptic_device_is_announced_and_the_loop_goes_on(tmp_path: Path) -> None:
+    from feedback.haptics import SerialSink
+
+    port = FakeSerialPort(unplug_after_s=0.0)  # the first pulse fails
+    summary, cues, _ = run_with_faults(
+        tmp_path, seconds=3.0, profile="default", haptics=SerialSink(port)
+    )
+    assert summary["faults"]["haptics_lost"] == 0  # default profile: haptics off, device unused
+    assert any("haptics off" in n for n in summary["notices"])
+    port = FakeSerialPort(unplug_after_s=0.0)
+    summary, cues, _ = run_with_faults(
+        tmp_path / "b", seconds=3.0, profile="haptic-only", haptics=SerialSink(port)
+    )
+    assert summary["faults"]["haptics_lost"] == 1
+    texts = [c["text"] for c in cues]
+    assert texts.count("vibration lost") == 1
+    assert summary["frames_processed"] >= 40  # the walk went on
+    assert "vibration device lost" in (tmp_path / "b" / "run" / "events.jsonl").read_text()
+
+
+def test_a_haptic_profile_without_a_device_says_so(tmp_path: Path) -> None:
+    summary, _, _ = run_with_faults(tmp_path, seconds=1.0, profile="haptic-only")
+    assert any("no live vibration" in n for n in summary["notices"])
+
+
+def test_assist_run_names_a_bad_haptics_device(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["run", "--haptics", "usb3", "--out", str(tmp_path), "--frames", "2"]) == 2
+    assert "--haptics usb3: expected serial:PORT" in capsys.readouterr().err
