@@ -261,6 +261,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"notice: {n}", file=sys.stderr)
     outputs = ["cues.jsonl", "audio.wav"] + (["overlay.mp4"] if opts.video else [])
     outputs += ["latency.json", "events.jsonl"] + (["walk/"] if opts.record else [])
+    outputs += ["haptics.jsonl"] if profile.modalities.haptics else []
     print(format_summary(res))
     print(f"wrote {', '.join(outputs)} to {opts.out}")
     return 0

@@ -174,11 +174,15 @@ def open_haptics(spec: str) -> Sink:
             raise RuntimeError(f"--haptics {spec}: baud rate must be a number") from None
         except OSError as exc:  # pyserial's SerialException is an OSError
             raise RuntimeError(f"--haptics {spec}: cannot open the port ({exc})") from None
+        except RuntimeError as exc:  # pyserial missing
+            raise RuntimeError(f"--haptics {spec}: {exc}") from None
     if kind == "belt":
         try:
             return BeltSink.connect(int(arg) if arg else 16)
         except ValueError:
             raise RuntimeError(f"--haptics {spec}: motor count must be a number") from None
+        except RuntimeError as exc:  # pybelt missing
+            raise RuntimeError(f"--haptics {spec}: {exc}") from None
     raise RuntimeError(f"--haptics {spec}: expected serial:PORT[@BAUD] or belt[:MOTORS]")
 
 
