@@ -106,14 +106,16 @@ class ModelMeta:
 def class_argmax(logits: np.ndarray) -> np.ndarray:
     """uint8 hxw index of the largest of CxHxW logits (first on ties, as `argmax(axis=0)`).
 
-    A running maximum over the C planes: each step is one contiguous pass, 2-3x faster than
-    numpy's argmax over the outer axis, which walks the logits with a stride of h*w.
+    A running maximum over the C planes, each step one contiguous pass; numpy's argmax over the
+    outer axis walks the logits with a stride of h*w. On a model's logits (winners come in
+    regions) it is about 4x faster at 320x240; on random logits about the same.
     """
     best = logits[0].copy()
     idx = np.zeros(best.shape, np.uint8)
+    better = np.empty(best.shape, bool)
     for c in range(1, logits.shape[0]):
-        better = logits[c] > best
-        idx[better] = c
+        np.greater(logits[c], best, out=better)
+        np.copyto(idx, c, where=better)
         np.maximum(best, logits[c], out=best)
     return idx
 

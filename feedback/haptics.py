@@ -112,7 +112,7 @@ class TimedSink:
         self._heap: list[tuple[float, int, Pulse]] = []
         self._seq = 0
         self._wake = threading.Condition()
-        self._closed = False
+        self._stop_at: float | None = None  # set by close(): send nothing due after this
         self._thread = threading.Thread(target=self._run, name="haptics", daemon=True)
         self._thread.start()
 
@@ -128,13 +128,14 @@ class TimedSink:
     def _run(self) -> None:
         while True:
             with self._wake:
-                while not self._closed and (
-                    not self._heap or self._heap[0][0] > self.now_s() + 0.002
-                ):
-                    wait = self._heap[0][0] - self.now_s() if self._heap else None
-                    self._wake.wait(None if wait is None else max(0.001, wait))
-                if self._closed:
-                    return
+                while True:
+                    now = self.now_s()
+                    due = self._heap[0][0] if self._heap else None
+                    if due is not None and due <= now + 0.002:
+                        break
+                    if self._stop_at is not None and (due is None or due > self._stop_at):
+                        return
+                    self._wake.wait(None if due is None else max(0.001, due - now))
                 _, _, pulse = heapq.heappop(self._heap)
             if self.error is not None:
                 continue
@@ -144,11 +145,13 @@ class TimedSink:
             except Exception as exc:  # unplugged, port closed: the caller announces it
                 self.error = f"{type(exc).__name__}: {exc}"
 
-    def close(self) -> None:
+    def close(self, drain_s: float = 1.0) -> None:
+        """Stop once the pulses due within `drain_s` are sent (the last cue's pattern ends);
+        at once for a failed device."""
         with self._wake:
-            self._closed = True
+            self._stop_at = self.now_s() + (drain_s if self.error is None else 0.0)
             self._wake.notify()
-        self._thread.join(1.0)
+        self._thread.join(drain_s + 1.0)
 
 
 @dataclass

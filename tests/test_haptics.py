@@ -123,3 +123,14 @@ def test_open_haptics_names_what_it_expected() -> None:
         open_haptics("usb")
     with pytest.raises(RuntimeError, match="baud rate must be a number"):
         open_haptics("serial:/dev/ttyACM0@fast")
+
+
+def test_closing_finishes_the_last_pattern_but_not_later_ones() -> None:
+    t0 = time.perf_counter()
+    dev = StampedSink()
+    sink = TimedSink(dev, lambda: time.perf_counter() - t0)
+    sink.send(Pulse(0.3, 1, 1.0, 0.1))  # due within the drain
+    sink.send(Pulse(5.0, 2, 1.0, 0.1))  # long after: dropped
+    sink.close(drain_s=0.5)
+    assert [p.motor for _, p in dev.got] == [1]
+    assert time.perf_counter() - t0 < 1.5
