@@ -110,7 +110,7 @@ def plan(
     cfg = cfg or PlannerConfig()
     if cfg.stride > 1:  # sample pixels (s*u, s*v) exactly: intrinsics divided by the stride
         s = cfg.stride
-        depth = depth[::s, ::s]
+        depth = np.ascontiguousarray(depth[::s, ::s])
         K = Intrinsics(depth.shape[1], depth.shape[0], K.fx / s, K.fy / s, K.cx / s, K.cy / s)
         traversable = traversable[::s, ::s]
         curb = None if curb is None else curb[::s, ::s]
@@ -118,14 +118,19 @@ def plan(
         road = None if road is None else road[::s, ::s]
     bearings = np.arange(-cfg.field_deg + cfg.bin_deg / 2, cfg.field_deg, cfg.bin_deg)
     none = Scene(False, None, bearings, np.zeros(len(bearings)), None, [], 0.0, True)
-    pts = np.nan_to_num(K.backproject(depth), copy=False, nan=0.0)  # float32 HxWx3
-    valid = np.isfinite(depth) & (depth > 0.1) & (depth < cfg.max_range_m)
-    ground_pts = pts[valid & traversable]
+    # from here on only the pixels with usable depth, as 1-D arrays in row-major order (a
+    # third to a half of the pixels have none: sky, glare, beyond range)
+    valid = (depth > 0.1) & (depth < cfg.max_range_m)  # False for NaN (no depth) too
+    z = depth[valid].astype(np.float32, copy=False)
+    rx, ry = K.rays()
+    pts = np.stack([rx[valid] * z, ry[valid] * z, z], axis=1)  # float32 Nx3 camera frame
+    trav = traversable[valid]
+    ground_pts = np.compress(trav, pts, axis=0)  # rows where true (faster than pts[trav])
     if len(ground_pts) < 60:
         return none
     # the plane the walker stands on: fit it on the nearest ground (a larger, lower street
     # beyond a drop-off must not win by pixel count)
-    near = ground_pts[ground_pts[:, 2] < 3.0]
+    near = np.compress(ground_pts[:, 2] < 3.0, ground_pts, axis=0)
     if len(near) >= 60:
         ground_pts = near
     up = None if gravity is None else -np.asarray(gravity, float) / np.linalg.norm(gravity)
@@ -134,39 +139,38 @@ def plan(
     if plane is None:
         return none
     plane = _standing_level(plane, ground_pts, up)
-    # ground coordinates of every pixel: right, forward, height above the plane
+    # ground coordinates of every point: right, forward, height above the plane
     axes = np.stack(ground_frame(plane), axis=1).astype(np.float32)
-    ground = (pts.reshape(-1, 3) @ axes).reshape(*pts.shape[:2], 3)
-    x, f = ground[..., 0], ground[..., 1]
-    hgt = ground[..., 2] - np.float32(plane.d)
+    ground = pts @ axes
+    x, f = ground[:, 0], ground[:, 1]
+    hgt = ground[:, 2] - np.float32(plane.d)
     # grid: columns x in [-R, R], rows f in [0, R]
     n_f = int(cfg.max_range_m / cfg.cell_m)
     n_x = 2 * n_f
     ix = np.floor((x + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
     iz = np.floor(f / cfg.cell_m).astype(np.int64)
-    inside = valid & (ix >= 0) & (ix < n_x) & (iz >= 0) & (iz < n_f)
-    ground_px = inside & traversable & (np.abs(hgt) < cfg.step_m * 0.75 + 0.05)
-    seen_ground = (
-        inside & (np.abs(hgt) < 0.5) & ~(obstacle if obstacle is not None else np.zeros_like(valid))
-    )
+    inside = (ix >= 0) & (ix < n_x) & (iz >= 0) & (iz < n_f)
+    cell = iz * n_x + ix  # flat grid index (meaningful where inside)
+    obst_mask = obstacle[valid] if obstacle is not None else None
+    ground_px = inside & trav & (np.abs(hgt) < cfg.step_m * 0.75 + 0.05)
+    seen_ground = inside & (np.abs(hgt) < 0.5)
+    if obst_mask is not None:
+        seen_ground &= ~obst_mask
     obst_px = inside & (hgt > cfg.obstacle_min_m) & (hgt < cfg.obstacle_max_m)
-    if obstacle is not None:
-        obst_px |= inside & obstacle & (hgt > cfg.obstacle_min_m * 0.5)
+    if obst_mask is not None:
+        obst_px |= inside & obst_mask & (hgt > cfg.obstacle_min_m * 0.5)
+    size = n_f * n_x
     free = np.zeros((n_f, n_x), bool)
     curb_cells = np.zeros((n_f, n_x), bool)
     road_cells = np.zeros((n_f, n_x), bool)
-    free[iz[ground_px], ix[ground_px]] = True
-    size = n_f * n_x
-    occ_flat = np.bincount(iz[obst_px] * n_x + ix[obst_px], minlength=size)
-    occ = (occ_flat >= cfg.min_points).reshape(n_f, n_x)
+    free.reshape(-1)[cell[ground_px]] = True  # reshape of a fresh array: a view
+    occ = (np.bincount(cell[obst_px], minlength=size) >= cfg.min_points).reshape(n_f, n_x)
     if curb is not None:
-        cp = inside & curb
-        curb_cells[iz[cp], ix[cp]] = True
+        curb_cells.reshape(-1)[cell[inside & curb[valid]]] = True
     if road is not None:
-        rp = ground_px & road
-        road_cells[iz[rp], ix[rp]] = True
+        road_cells.reshape(-1)[cell[ground_px & road[valid]]] = True
     # ground height per cell (mean over seen ground-ish points) for step detection
-    flat = iz[seen_ground] * n_x + ix[seen_ground]
+    flat = cell[seen_ground]
     hsum = np.bincount(flat, weights=hgt[seen_ground], minlength=size).reshape(n_f, n_x)
     hcnt = np.bincount(flat, minlength=size).reshape(n_f, n_x)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -232,7 +236,7 @@ def _standing_level(plane: Plane, ground: np.ndarray, up: np.ndarray | None) -> 
     along = ground[:, 2]
     k = int(0.02 * (len(along) - 1))
     z0 = float(np.partition(along, k)[k])  # the 2nd percentile of distance
-    band = ground[along <= z0 + 0.6]
+    band = np.compress(along <= z0 + 0.6, ground, axis=0)
     if len(band) < 30:
         return plane
     d = float(np.median(band @ n))
@@ -272,10 +276,12 @@ def _hazards(
     near_cells, far_cells = round(0.2 / cfg.cell_m), max(round(0.5 / cfg.cell_m), 1)
     # first row per column whose seen cells 0.2-0.5 m further on differ by a step (vectorised)
     padded = np.vstack([h, np.full((far_cells + 1, h.shape[1]), np.nan)])
-    windows = np.lib.stride_tricks.sliding_window_view(padded, far_cells - near_cells + 1, axis=0)
-    windows = windows[near_cells : near_cells + h.shape[0]]  # rows i + near .. i + far
-    rise = np.abs(windows - h[:, :, None])
-    big = np.where(np.isnan(rise), 0.0, rise).max(axis=2) >= cfg.step_m
+    rise = np.zeros_like(h)  # the largest |difference| to rows i + near .. i + far (NaN: none)
+    for j in range(near_cells, far_cells + 1):
+        r = np.abs(padded[j : j + h.shape[0]] - h)
+        r[np.isnan(r)] = 0.0
+        np.maximum(rise, r, out=rise)
+    big = rise >= cfg.step_m
     trigger = np.isfinite(h) & big
     for col in np.nonzero(trigger.any(axis=0))[0]:
         colh = h[:, col]
@@ -292,8 +298,16 @@ def _hazards(
         step = float(diffs[int(np.argmax(np.abs(diffs)))])
         if abs(step) < cfg.step_m:
             continue
-        d, bearing = _cell_polar(cfg, np.array([edge]), np.array([col + band.start]))
-        out.append(Hazard("dropoff" if step < 0 else "step", float(d[0]), float(bearing[0]), step))
+        xm = (col + band.start + 0.5) * cfg.cell_m - cfg.max_range_m  # as _cell_polar, one cell
+        fm = (edge + 0.5) * cfg.cell_m
+        out.append(
+            Hazard(
+                "dropoff" if step < 0 else "step",
+                math.hypot(xm, fm),
+                math.degrees(math.atan2(xm, fm)),
+                step,
+            )
+        )
     # obstacles and curbs: the nearest cell; steps: robust over the corridor columns that saw
     # one (median distance and height), so a column that only caught a curb face does not speak
     # for the whole step

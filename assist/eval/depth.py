@@ -89,10 +89,13 @@ def ransac_plane(
         return None
     normals = normals.astype(points.dtype, copy=False)  # float32 points: a float32 product
     d = np.einsum("ij,ij->i", normals, base)
-    counts = (np.abs(points @ normals.T - d) < params.inlier_m).sum(axis=0)
+    dist = points @ normals.T  # N x hypotheses, turned into distances in place (no temporaries
+    np.subtract(dist, d, out=dist)  # of that size: they cost more than the arithmetic)
+    np.abs(dist, out=dist)
+    counts = (dist < params.inlier_m).sum(axis=0, dtype=np.int32)  # twice count_nonzero's speed
     j = int(np.argmax(counts))
     best_n, best_d = normals[j], float(d[j])
-    inl = points[np.abs(points @ best_n - best_d) < params.inlier_m]
+    inl = np.compress(np.abs(points @ best_n - best_d) < params.inlier_m, points, axis=0)
     n, d = _fit_lsq(inl)
     ref = up if up is not None else best_n
     if n @ ref < 0:
