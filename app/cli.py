@@ -230,10 +230,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"notice: --fast only paces replay and synthetic; {args.camera} is live",
             file=sys.stderr,
         )
+    from feedback.haptics import open_haptics
+
     haptics = None
     if args.haptics:
-        from feedback.haptics import open_haptics
-
         try:  # a device asked for and missing is an error now, like a camera, not mid-walk
             haptics = open_haptics(args.haptics)
         except RuntimeError as exc:
@@ -243,6 +243,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         profile=profile,
         fast=fast,
         haptics=haptics,
+        haptics_reopen=(lambda: open_haptics(args.haptics)) if args.haptics else None,
         frames=args.frames,
         video=not args.no_video,
         record=args.record,
@@ -648,7 +649,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--haptics",
         metavar="DEVICE",
         help="live vibration for profiles with haptics: serial:PORT[@BAUD] (one line per pulse, "
-        "M<motor>:<0-255>:<ms>) or belt[:MOTORS] (feelSpace naviBelt via pybelt)",
+        "M<motor>:<0-255>:<ms>) or belt[:MOTORS] (feelSpace naviBelt via pybelt); a device "
+        "lost mid-walk is announced and reopened",
     )
     p.add_argument("--camera-profile", help="camera profile for live and synthetic cameras")
     p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")

@@ -20,7 +20,9 @@ Threads joined by bounded queues:
   the cause, then `perception back` when scenes return. A lost audio device is announced the
   same way (on haptics and in the log) and reopened with backoff. A live haptic device
   (`RunOptions.haptics`, `--haptics`) gets each pulse at its time from its own thread; one that
-  fails is announced once (`vibration lost`) and the pulses still go to `haptics.jsonl`.
+  fails is announced (`vibration lost`; a profile without sound or speech then speaks and
+  sounds until it is back), reopened with backoff (`vibration back`), and the pulses still go
+  to `haptics.jsonl`.
 - outputs draws the overlay video, keeps the walk (`--record`) and shows the window (`--show`),
   off the cue path: a full queue drops overlay frames and counts them.
 
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import dataclasses
 import json
 import logging
 import sys
@@ -149,6 +152,7 @@ class RunOptions:
     total_frames: int | None = None  # for the progress bar, when known
     progress: bool = True
     haptics: Sink | None = None  # a live haptic device (`--haptics`); pulses always go to the file
+    haptics_reopen: Callable[[], Sink] | None = None  # opens that device again after a failure
 
 
 class Stages:
@@ -407,7 +411,7 @@ class LiveLoop:
         haptics = RecordingSink()
         timed: TimedSink | None = None
         if p.modalities.haptics and o.haptics is not None and not o.fast:
-            timed = TimedSink(o.haptics, self._session_now)
+            timed = TimedSink(o.haptics, self._session_now, reopen=o.haptics_reopen)
         elif p.modalities.haptics:
             reason = "--fast replay" if o.fast else "no --haptics device given"
             self.notice(f"no live vibration ({reason}): pulses go to haptics.jsonl only")
@@ -520,13 +524,32 @@ class LiveLoop:
                         )
                         self._render(renderer, c, t_tick, cues_file)
                         caption, caption_until = c.text, t_tick + 2.0
-                # the haptic device: announced once (sound and speech, where the profile has them)
-                if timed is not None and not haptics_down and not timed.healthy():
-                    haptics_down = True
-                    self.event("error", "haptics", f"vibration device lost ({timed.error})")
-                    self.counts["haptics_lost"] += 1
-                    c = sched.alert(self._session_now(), last_index, "lost", "vibration lost")
+                # the haptic device: lost and back are announced (pulses, and sound and speech
+                # where the profile has them); a profile with neither speaks and sounds while
+                # the device is down, so a vibration-only walker is never left with nothing
+                if timed is not None and haptics_down == timed.healthy():
+                    haptics_down = not haptics_down
+                    text = "vibration lost" if haptics_down else "vibration back"
+                    if haptics_down:
+                        how = "; reopening" if o.haptics_reopen else ""
+                        self.event(
+                            "error", "haptics", f"vibration device lost ({timed.error}){how}"
+                        )
+                        self.counts["haptics_lost"] += 1
+                        if not (p.modalities.sound or p.modalities.speech):
+                            text += ", using sound"
+                            live = self._sound_fallback(renderer, sounds, live)
+                            if speaker is None:
+                                speaker = SpeechThread(renderer)
+                    else:
+                        self.event("info", "haptics", "vibration device back")
+                        self.counts["haptics_reopens"] += 1
+                    c = sched.alert(
+                        self._session_now(), last_index, "lost" if haptics_down else "info", text
+                    )
                     self._render(renderer, c, c.t_s, cues_file)
+                    if not haptics_down:
+                        renderer.p = p  # the profile's own modalities again
                 # the audio device
                 if live is not None and not audio_down and not live.healthy():
                     audio_down = True
@@ -582,6 +605,23 @@ class LiveLoop:
         ):
             return "vision stopped, stop and wait"
         return self._frame_why or "perception lost, stop and wait"
+
+    def _sound_fallback(
+        self, renderer: CueRenderer, sounds: Tee, live: LiveOutput | None
+    ) -> LiveOutput | None:
+        """Sound and speech for a profile without them while its vibration device is down:
+        the renderer's modalities widened, the sound card opened if it was not. Returns the
+        live output (None: audio.wav only, said once)."""
+        p = self.p
+        renderer.p = dataclasses.replace(
+            p, modalities=dataclasses.replace(p.modalities, sound=True, speech=True)
+        )
+        if live is None and self.o.live_audio and not self.o.fast:
+            live, notice = open_live_output(p.volume_db, sd=self.o.sd)
+            if notice:
+                self.notice(f"{notice} ({self.o.out / 'audio.wav'})")
+            sounds.live = self._live = live
+        return live
 
     def _render(self, renderer: CueRenderer, c: Cue, t: float, cues_file: Any) -> None:
         self.cues.append(c)
@@ -762,6 +802,7 @@ class LiveLoop:
                     "feedback_errors",
                     "audio_lost",
                     "haptics_lost",
+                    "haptics_reopens",
                     "audio_underflows",
                     "late_sounds",
                 )
@@ -812,6 +853,8 @@ def _fixed_phrases(p: FeedbackProfile) -> list[str]:
         "perception lost, stop and wait",
         "audio back",
     ]
+    if p.modalities.haptics:
+        words += ["vibration lost", "vibration back"]
     bearings = range(-45, 46, 5) if p.direction_style != "degrees" else range(-45, 46, 15)
     words += sorted({direction_words(float(b), p.direction_style) for b in bearings})
     return words

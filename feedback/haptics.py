@@ -14,6 +14,7 @@ to a live device at its time (`assist run --haptics serial:PORT` or `--haptics b
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import json
 import threading
@@ -65,12 +66,18 @@ class SerialSink:
                     "the serial haptics sink needs pyserial: pip install pyserial"
                 ) from None
             self.stream: Any = serial.Serial(port, baudrate=baudrate, timeout=0.1)
+            self._own = True
         else:
-            self.stream = port
+            self.stream, self._own = port, False
 
     def send(self, pulse: Pulse) -> None:
         line = f"M{pulse.motor}:{round(255 * max(0.0, min(1.0, pulse.intensity)))}:{round(1000 * pulse.duration_s)}\n"
         self.stream.write(line.encode("ascii"))
+
+    def close(self) -> None:
+        """Close the port this sink opened (a stream it was given stays the caller's)."""
+        if self._own:
+            self.stream.close()
 
 
 class BeltSink:
@@ -94,21 +101,40 @@ class BeltSink:
         angle = (360.0 * pulse.motor / self.motors) % 360.0
         self.belt.vibrate_at_angle(angle, channel_index=1, intensity=round(100 * pulse.intensity))
 
+    def close(self) -> None:
+        self.belt.disconnect_belt()
+
 
 class TimedSink:
     """Sends each pulse to a live device at its own time, from a thread of its own.
 
     A cue's pattern is several pulses at later times (`pulses_for`); a device takes a pulse
     when it is sent, so this holds each one until the session clock `now_s()` reaches its
-    `t_s`. A device that raises is marked unhealthy (`error`); later pulses are dropped, and
-    the caller announces it.
+    `t_s`. A device that raises is marked unhealthy (`error`, `lost` counts it) and the pulses
+    due while it is down are dropped (stale vibration is worse than none); the caller announces
+    it. With `reopen` (a function that opens the device again), this thread retries after
+    `backoff_s` (the last wait repeating) and, once it succeeds, is healthy again (`reopened`
+    counts it). `close()` closes the device when it has a `close()`.
     """
 
-    def __init__(self, device: Sink, now_s: Callable[[], float]) -> None:
+    def __init__(
+        self,
+        device: Sink,
+        now_s: Callable[[], float],
+        reopen: Callable[[], Sink] | None = None,
+        backoff_s: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0),
+    ) -> None:
         self.device = device
         self.now_s = now_s
+        self.reopen = reopen
+        self.backoff_s = backoff_s
         self.error: str | None = None
         self.sent = 0
+        self.lost = 0
+        self.reopened = 0
+        self.reopen_errors: list[str] = []  # the first few failed attempts, for the log
+        self._attempt = 0
+        self._retry_at = 0.0
         self._heap: list[tuple[float, int, Pulse]] = []
         self._seq = 0
         self._wake = threading.Condition()
@@ -127,31 +153,74 @@ class TimedSink:
 
     def _run(self) -> None:
         while True:
+            pulse: Pulse | None = None
             with self._wake:
                 while True:
                     now = self.now_s()
                     due = self._heap[0][0] if self._heap else None
                     if due is not None and due <= now + 0.002:
+                        pulse = heapq.heappop(self._heap)[2]
                         break
+                    retry = self.error is not None and self.reopen is not None
                     if self._stop_at is not None and (due is None or due > self._stop_at):
                         return
-                    self._wake.wait(None if due is None else max(0.001, due - now))
-                _, _, pulse = heapq.heappop(self._heap)
+                    if retry and now >= self._retry_at:
+                        break
+                    wake = min(
+                        due if due is not None else float("inf"),
+                        self._retry_at if retry else float("inf"),
+                    )
+                    self._wake.wait(None if wake == float("inf") else max(0.001, wake - now))
             if self.error is not None:
-                continue
+                if pulse is None:
+                    self._try_reopen()
+                continue  # a pulse due while the device is down: dropped
+            assert pulse is not None
             try:
                 self.device.send(pulse)
                 self.sent += 1
             except Exception as exc:  # unplugged, port closed: the caller announces it
                 self.error = f"{type(exc).__name__}: {exc}"
+                self.lost += 1
+                self._attempt = 0
+                self._retry_at = self.now_s() + self.backoff_s[0]
+                _close_quietly(self.device)
+
+    def _try_reopen(self) -> None:
+        assert self.reopen is not None
+        try:
+            device = self.reopen()
+        except Exception as exc:
+            if len(self.reopen_errors) < 3:
+                self.reopen_errors.append(f"{type(exc).__name__}: {exc}")
+            self._attempt += 1
+            wait = self.backoff_s[min(self._attempt, len(self.backoff_s) - 1)]
+            self._retry_at = self.now_s() + wait
+            return
+        with self._wake:
+            self.device, self.error = device, None
+            self.reopened += 1
+            now = self.now_s()
+            self._heap = [item for item in self._heap if item[0] >= now]  # nothing stale
+            heapq.heapify(self._heap)
 
     def close(self, drain_s: float = 1.0) -> None:
-        """Stop once the pulses due within `drain_s` are sent (the last cue's pattern ends);
-        at once for a failed device."""
+        """Stop once the pulses due within `drain_s` are sent (the last cue's pattern ends),
+        at once for a failed device; then close the device."""
         with self._wake:
             self._stop_at = self.now_s() + (drain_s if self.error is None else 0.0)
             self._wake.notify()
         self._thread.join(drain_s + 1.0)
+        if not self._thread.is_alive():
+            _close_quietly(self.device)
+
+
+def _close_quietly(device: Any) -> None:
+    """Close a device that has close() (a serial port); a lost device may fail to close."""
+    close = getattr(device, "close", None)
+    if callable(close):
+        with contextlib.suppress(Exception):
+            close()
 
 
 @dataclass

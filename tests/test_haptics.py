@@ -118,6 +118,50 @@ def test_timed_sink_marks_a_failing_device_and_drops_the_rest() -> None:
     assert len(dev.got) == 1
 
 
+def test_timed_sink_reopens_a_lost_device_with_backoff_and_goes_on() -> None:
+    t0 = time.perf_counter()
+    first = StampedSink(fail_after=1)
+    opened: list[StampedSink] = []
+    tries: list[float] = []
+
+    def reopen() -> StampedSink:
+        tries.append(time.perf_counter() - t0)
+        if len(tries) < 3:  # still unplugged twice
+            raise OSError("could not open port /dev/ttyACM0: No such file or directory")
+        opened.append(StampedSink())
+        return opened[-1]
+
+    sink = TimedSink(first, lambda: time.perf_counter() - t0, reopen, backoff_s=(0.05, 0.1))
+    sink.send(Pulse(0.0, 0, 1.0, 0.1))
+    sink.send(Pulse(0.01, 1, 1.0, 0.1))  # fails: the device is gone
+    sink.send(Pulse(0.03, 2, 1.0, 0.1))  # due while down: dropped
+    deadline = time.perf_counter() + 2.0
+    while not (sink.healthy() and opened) and time.perf_counter() < deadline:
+        time.sleep(0.01)
+    assert sink.healthy() and sink.lost == 1 and sink.reopened == 1
+    assert len(tries) == 3 and "No such file" in sink.reopen_errors[0]
+    assert tries[1] - tries[0] >= 0.09 and tries[2] - tries[1] >= 0.09  # backoff, last repeating
+    now = time.perf_counter() - t0
+    sink.send(Pulse(now + 0.01, 3, 1.0, 0.1))
+    sink.close()
+    assert [p.motor for _, p in first.got] == [0]
+    assert [p.motor for _, p in opened[0].got] == [3]  # nothing stale replayed
+
+
+def test_timed_sink_closes_the_device_it_drove() -> None:
+    class Port(io.BytesIO):
+        pass
+
+    port = Port()
+    own = SerialSink(port)
+    own._own = True  # as if SerialSink had opened it itself
+    TimedSink(own, time.perf_counter).close()
+    assert port.closed
+    given = io.BytesIO()
+    TimedSink(SerialSink(given), time.perf_counter).close()
+    assert not given.closed  # a stream the caller gave stays the caller's
+
+
 def test_open_haptics_names_what_it_expected() -> None:
     with pytest.raises(RuntimeError, match="expected serial:PORT"):
         open_haptics("usb")

@@ -114,6 +114,7 @@ def run_with_faults(
     profile: str = "default",
     show: bool = False,
     haptics: Any = None,
+    haptics_reopen: Any = None,
     **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), **faults}
@@ -128,6 +129,7 @@ def run_with_faults(
         fps=fps,
         progress=False,
         haptics=haptics,
+        haptics_reopen=haptics_reopen,
     )
     loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
     shared["t0"] = time.perf_counter()
@@ -327,9 +329,44 @@ def test_a_lost_haptic_device_is_announced_and_the_loop_goes_on(tmp_path: Path) 
     )
     assert summary["faults"]["haptics_lost"] == 1
     texts = [c["text"] for c in cues]
-    assert texts.count("vibration lost") == 1
+    # a vibration-only profile has nothing else: it says so by sound and speech instead
+    assert texts.count("vibration lost, using sound") == 1
+    assert "vibration back" not in texts  # no way to reopen this one
     assert summary["frames_processed"] >= 40  # the walk went on
     assert "vibration device lost" in (tmp_path / "b" / "run" / "events.jsonl").read_text()
+    assert any("no live audio" in n for n in summary["notices"])  # the fallback tried the card
+
+
+def test_a_lost_haptic_device_is_reopened_and_vibration_comes_back(tmp_path: Path) -> None:
+    from feedback.haptics import SerialSink
+
+    ports: list[FakeSerialPort] = []
+    t0 = time.perf_counter()
+
+    def reopen() -> SerialSink:
+        if time.perf_counter() - t0 < 1.0:  # unplugged for about a second
+            raise OSError("could not open port /dev/ttyACM0")
+        ports.append(FakeSerialPort())
+        return SerialSink(ports[-1])
+
+    first = FakeSerialPort(unplug_after_s=0.0)
+    sd = FakeSoundDevice()
+    summary, cues, _ = run_with_faults(
+        tmp_path,
+        seconds=4.0,
+        profile="haptic-only",
+        sd=sd,
+        haptics=SerialSink(first),
+        haptics_reopen=reopen,
+    )
+    f = summary["faults"]
+    assert f["haptics_lost"] == 1 and f["haptics_reopens"] == 1
+    texts = [c["text"] for c in cues]
+    lost, back = texts.index("vibration lost, using sound"), texts.index("vibration back")
+    assert lost < back
+    assert ports and ports[0].lines  # the new device got the pulses after it came back
+    assert sd.streams  # while vibration was down, the sound card was opened for the fallback
+    assert summary["frames_processed"] >= 55
 
 
 def test_a_haptic_profile_without_a_device_says_so(tmp_path: Path) -> None:
