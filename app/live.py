@@ -3,7 +3,7 @@
 Threads joined by bounded queues:
 
     capture --(1 frame)--> segment --(1 result)--> feedback --(32 frames)--> outputs
-                                                       |
+       +-------------(1 frame, depth only)-----------+    |
                                                      speech
 
 - capture reads the camera and stamps each frame when the camera delivers it. A full queue
@@ -13,8 +13,13 @@ Threads joined by bounded queues:
   (realtime replay and live cameras include the queue wait).
 - segment runs the ONNX model. A model exception is logged and that frame goes on without
   masks; five in a row reload the model, with backoff.
-- feedback plans (ground, free space, hazards), schedules cues, renders them (earcons,
-  sonification and haptics at once; speech on its own thread) and is the watchdog: it wakes
+- feedback checks each new frame's depth at once (live cameras and real-time replay), against
+  the last full frame's ground plane: a close obstacle or a drop-off is cued within a few ms of
+  capture, whatever the model's pace (`depth_hazards`; frames the model skips are still
+  checked; `--fast` replay, where every frame is planned in turn, has no such check). Then it
+  plans the model's results (ground, free space, hazards), schedules cues, renders them
+  (earcons, sonification and haptics at once; speech on its own thread) and is the watchdog:
+  it wakes
   at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
   disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
   the cause, then `perception back` when scenes return. A lost audio device is announced the
@@ -53,13 +58,14 @@ import numpy as np
 from tqdm import tqdm
 
 from app.profile_try import overlay_image
+from assist.eval.depth import Plane
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError
 from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
 from feedback.output import LiveOutput, Tee, open_live_output
-from feedback.planner import Scene, Tracker, plan
+from feedback.planner import Scene, Tracker, depth_hazards, plan
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer, SpeechThread
 from feedback.scheduler import Cue, Scheduler, direction_words
@@ -73,6 +79,7 @@ MIN_DEPTH_VALID = 0.02  # below this share of valid depth pixels a frame has "no
 MODEL_RELOAD_AFTER = 5  # consecutive model exceptions before the model is reloaded
 STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much longer
 BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 3.0)  # reopen / reload waits, the last one repeating
+DEPTH_PLANE_MAX_AGE_S = 1.0  # depth-only checks use a full frame's ground plane this recent
 
 
 class SegmenterLike(Protocol):
@@ -91,12 +98,20 @@ class DropQueue(Generic[T]):
         self._cv = threading.Condition()
         self.dropped = 0
 
-    def put(self, item: T) -> None:
+    def put(self, item: T) -> T | None:
+        """Add `item`; returns the oldest item if it had to make room, else None."""
+        old = None
         with self._cv:
             if len(self._items) >= self.maxsize:
-                self._items.popleft()
+                old = self._items.popleft()
                 self.dropped += 1
             self._items.append(item)
+            self._cv.notify_all()
+        return old
+
+    def wake(self) -> None:
+        """Wake a waiting `get` now (it returns None if there is still nothing)."""
+        with self._cv:
             self._cv.notify_all()
 
     def put_wait(self, item: T, stop: threading.Event) -> bool:
@@ -158,7 +173,15 @@ class RunOptions:
 class Stages:
     """Per-frame stage durations in ms, in compact arrays (memory stays flat)."""
 
-    NAMES = ("queue_wait", "model", "handoff", "plan", "schedule_render", "glass_to_feedback")
+    NAMES = (
+        "queue_wait",
+        "model",
+        "handoff",
+        "plan",
+        "schedule_render",
+        "glass_to_feedback",
+        "depth_check",  # depth-only hazards of each new frame: capture to its cues
+    )
 
     def __init__(self) -> None:
         self.ms: dict[str, array[float]] = {n: array("d") for n in self.NAMES}
@@ -207,6 +230,7 @@ class LiveLoop:
         self.seg_q: DropQueue[Job] = DropQueue(1 if not opts.fast else 2)
         self.fb_q: DropQueue[Job] = DropQueue(1 if not opts.fast else 2)
         self.out_q: DropQueue[tuple[Job, Scene | None, str, str]] = DropQueue(32)
+        self.depth_q: DropQueue[Job] = DropQueue(1)  # new frames, for their depth-only check
         self.stages = Stages()
         self.glass_to_cue: array[float] = array("d")
         self.lost_delays: list[dict[str, Any]] = []
@@ -304,7 +328,10 @@ class LiveLoop:
                     break
             else:
                 self._last_frame_wall = now
-                self.seg_q.put(Job(frame, t_s=now - self._t_start, cap=now))
+                job = Job(frame, t_s=now - self._t_start, cap=now)
+                self.seg_q.put(job)
+                self.depth_q.put(job)  # its depth is checked at once, whatever the model's pace
+                self.fb_q.wake()
         if cam is not None:
             with contextlib.suppress(Exception):
                 cam.close()
@@ -425,6 +452,7 @@ class LiveLoop:
         audio_attempt, audio_retry_at, audio_down = 0, 0.0, False
         last_index = -1
         last_good_wall: float | None = None
+        last_plane: tuple[Plane | None, float] | None = None  # the last good scene's, when
         last_good_t = 0.0
         caption, caption_until = "", -1.0
         cues_file = (o.out / "cues.jsonl").open("w")
@@ -475,6 +503,8 @@ class LiveLoop:
                         )
                         if good:
                             last_good_wall, last_good_t = now, t
+                            assert scene is not None
+                            last_plane = (scene.plane, now)
                         # sounds go out now: at the frame's time for --fast replay, else the wall's
                         t_out = t if o.fast else self._session_now()
                         for c in new:
@@ -502,6 +532,11 @@ class LiveLoop:
                         self.counts["feedback_errors"] += 1
                         if self.counts["feedback_errors"] <= 3:
                             self.event("error", "feedback", f"{type(exc).__name__}: {exc}")
+                # a new frame's depth alone, against the last full frame's ground plane: close
+                # obstacles and drop-offs are cued before (or without) the model's result
+                dj = self.depth_q.get(0.0)
+                if dj is not None and last_plane is not None:
+                    self._depth_check(dj, last_plane, last_index, now, sched, renderer, cues_file)
                 # the watchdog: nothing usable for STALL_S says so, naming the cause
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
@@ -605,6 +640,38 @@ class LiveLoop:
         ):
             return "vision stopped, stop and wait"
         return self._frame_why or "perception lost, stop and wait"
+
+    def _depth_check(
+        self,
+        job: Job,
+        last_plane: tuple[Plane | None, float],
+        last_index: int,
+        now: float,
+        sched: Scheduler,
+        renderer: CueRenderer,
+        cues_file: Any,
+    ) -> None:
+        """Depth-only hazards of a new frame (newer than the last fully planned one) against
+        the last ground plane, if that is recent (under a second)."""
+        plane, plane_wall = last_plane
+        f = job.frame
+        if f is None or job.cap is None or plane is None or f.index <= last_index:
+            return
+        if now - plane_wall > DEPTH_PLANE_MAX_AGE_S:
+            return
+        try:
+            hazards = depth_hazards(f.depth, f.intrinsics, plane, f.imu.gravity if f.imu else None)
+            self.counts["depth_checks"] += 1
+            with self._lock:
+                self._cap_of[f.index] = job.cap
+            for c in sched.update_hazards(job.t_s, f.index, hazards):
+                self.counts["depth_cues"] += 1
+                self._render(renderer, c, self._session_now(), cues_file)
+            self.stages.add("depth_check", time.perf_counter() - job.cap)
+        except Exception as exc:  # a malformed frame: log it, go on
+            self.counts["feedback_errors"] += 1
+            if self.counts["feedback_errors"] <= 3:
+                self.event("error", "feedback", f"depth check: {type(exc).__name__}: {exc}")
 
     def _sound_fallback(
         self, renderer: CueRenderer, sounds: Tee, live: LiveOutput | None
@@ -807,6 +874,7 @@ class LiveLoop:
                     "late_sounds",
                 )
             },
+            "depth_only": {"checks": c["depth_checks"], "cues": c["depth_cues"]},
             "audio": {
                 "live": self._live is not None,
                 "device_latency_ms": self.audio_latency_ms,

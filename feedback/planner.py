@@ -223,6 +223,50 @@ def plan(
     return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path)
 
 
+def depth_hazards(
+    depth: np.ndarray,
+    K: Intrinsics,
+    plane: Plane,
+    gravity: np.ndarray | None = None,
+    cfg: PlannerConfig | None = None,
+) -> list[Hazard]:
+    """Obstacles, drop-offs and steps in the walking corridor from depth alone.
+
+    For frames the model has no time for: the ground is the plane of a recent full plan
+    (re-oriented by this frame's gravity when the IMU gives it, so a nod of the head does not
+    tilt it), and the cells, thresholds and step rules are the planner's own (`plan` step 4),
+    without the segmentation (no curb class, no obstacle class: only geometry).
+    """
+    cfg = cfg or PlannerConfig()
+    s = cfg.stride
+    if s > 1:
+        depth = np.ascontiguousarray(depth[::s, ::s])
+        K = Intrinsics(depth.shape[1], depth.shape[0], K.fx / s, K.fy / s, K.cx / s, K.cy / s)
+    if gravity is not None:
+        plane = Plane(-np.asarray(gravity, float) / np.linalg.norm(gravity), plane.d, plane.inliers)
+    valid = (depth > 0.1) & (depth < cfg.max_range_m)
+    z = depth[valid].astype(np.float32, copy=False)
+    rx, ry = K.rays()
+    pts = np.stack([rx[valid] * z, ry[valid] * z, z], axis=1)
+    ground = pts @ np.stack(ground_frame(plane), axis=1).astype(np.float32)
+    hgt = ground[:, 2] - np.float32(plane.d)
+    n_f = int(cfg.max_range_m / cfg.cell_m)
+    n_x = 2 * n_f
+    ix = np.floor((ground[:, 0] + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
+    iz = np.floor(ground[:, 1] / cfg.cell_m).astype(np.int64)
+    inside = (ix >= 0) & (ix < n_x) & (iz >= 0) & (iz < n_f)
+    cell = iz * n_x + ix
+    size = n_f * n_x
+    obst = inside & (hgt > cfg.obstacle_min_m) & (hgt < cfg.obstacle_max_m)
+    occ = (np.bincount(cell[obst], minlength=size) >= cfg.min_points).reshape(n_f, n_x)
+    seen = inside & (np.abs(hgt) < 0.5)
+    hsum = np.bincount(cell[seen], weights=hgt[seen], minlength=size).reshape(n_f, n_x)
+    hcnt = np.bincount(cell[seen], minlength=size).reshape(n_f, n_x)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        hcell = np.where((hcnt > 0) & ~occ, hsum / hcnt, np.nan)  # an obstacle's foot is no step
+    return _hazards(cfg, occ, np.zeros((n_f, n_x), bool), hcell, n_x)
+
+
 def _standing_level(plane: Plane, ground: np.ndarray, up: np.ndarray | None) -> Plane:
     """The level the walker stands on: the nearest visible ground, not the biggest.
 

@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import enum
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
-from feedback.planner import Scene
+from feedback.planner import Hazard, Scene
 from feedback.profile import FeedbackProfile
 
 KINDS = ("direction", "curb", "dropoff", "obstacle", "stop", "lost", "info")
@@ -151,6 +152,74 @@ class Scheduler:
         self._emit(out, t_s, frame, kind, None, None, text, priority=PRIORITY["lost"])
         return out[0]
 
+    def _warn(
+        self, out: list[Cue], t_s: float, frame: int, nearest: Callable[[str], Hazard | None]
+    ) -> bool:
+        """Curb, drop-off and obstacle warnings for one frame's hazards; True if any."""
+        p = self.p
+        warned = False
+        for kind, word in (("dropoff", "drop-off"), ("curb", "curb"), ("obstacle", "obstacle")):
+            hz = nearest(kind) or (nearest("step") if kind == "curb" else None)
+            if hz is not None:
+                self._last_seen[kind] = t_s
+            if (hz is not None and hz.distance_m > p.warn_m + self.rearm_m) or (
+                hz is None and t_s - self._last_seen.get(kind, -1e9) > self.forget_s
+            ):
+                self._armed[kind] = True
+            confirmed = True
+            if kind in self._sightings:
+                seen = self._sightings[kind]
+                if hz is not None and hz.distance_m <= p.warn_m and t_s not in seen:
+                    seen.append(t_s)  # once per frame (its depth-only check has its time too)
+                seen[:] = [x for x in seen if t_s - x <= self.confirm_s]
+                confirmed = len(seen) >= self.confirm_n
+            if (
+                hz is not None
+                and hz.distance_m <= p.warn_m
+                and confirmed
+                and self._armed[kind]
+                and self._due(kind, t_s, p.intervals.warning_s)
+            ):
+                text = (
+                    word
+                    if p.verbosity < 2
+                    else f"{word}, {hz.distance_m:.0f} metres"
+                    if hz.distance_m >= 1.5
+                    else f"{word}, close"
+                )
+                if p.verbosity >= 1:
+                    text += ", " + direction_words(hz.bearing_deg, p.direction_style)
+                self._emit(out, t_s, frame, kind, hz.bearing_deg, hz.distance_m, text)
+                self._armed[kind] = False
+                warned = True
+        return warned
+
+    def update_hazards(self, t_s: float, frame: int, hazards: list[Hazard]) -> list[Cue]:
+        """Cues for a frame the model had no time for, from its depth-only hazards
+        (`planner.depth_hazards`): `stop` for an obstacle closer than stop_m, and the same
+        warnings (sharing their arming, confirmation and rate limits with full frames).
+        Nothing while perception is lost; no directions (there is no free space without the
+        segmentation), and it never ends a stop: only a full frame does.
+        """
+        out: list[Cue] = []
+        if self.state in (State.LOST, State.STARTING):
+            return out
+
+        def nearest(kind: str) -> Hazard | None:
+            found = [h for h in hazards if h.kind == kind]
+            return min(found, key=lambda h: h.distance_m) if found else None
+
+        ob = nearest("obstacle")
+        if ob is not None and ob.distance_m < self.p.stop_m:
+            if self._armed["stop"]:
+                self._emit(out, t_s, frame, "stop", ob.bearing_deg, ob.distance_m, "stop")
+                self._armed["stop"] = False
+            self.state = State.STOPPED
+            return out
+        if self.state is not State.STOPPED and self._warn(out, t_s, frame, nearest):
+            self.state = State.WARNING
+        return out
+
     def update(
         self,
         t_s: float,
@@ -190,40 +259,7 @@ class Scheduler:
             self.state = State.STOPPED
             return out
         self._armed["stop"] = True
-        for kind, word in (("dropoff", "drop-off"), ("curb", "curb"), ("obstacle", "obstacle")):
-            hz = scene.nearest(kind) or (scene.nearest("step") if kind == "curb" else None)
-            if hz is not None:
-                self._last_seen[kind] = t_s
-            if (hz is not None and hz.distance_m > p.warn_m + self.rearm_m) or (
-                hz is None and t_s - self._last_seen.get(kind, -1e9) > self.forget_s
-            ):
-                self._armed[kind] = True
-            confirmed = True
-            if kind in self._sightings:
-                seen = self._sightings[kind]
-                if hz is not None and hz.distance_m <= p.warn_m:
-                    seen.append(t_s)
-                seen[:] = [x for x in seen if t_s - x <= self.confirm_s]
-                confirmed = len(seen) >= self.confirm_n
-            if (
-                hz is not None
-                and hz.distance_m <= p.warn_m
-                and confirmed
-                and self._armed[kind]
-                and self._due(kind, t_s, p.intervals.warning_s)
-            ):
-                text = (
-                    word
-                    if p.verbosity < 2
-                    else f"{word}, {hz.distance_m:.0f} metres"
-                    if hz.distance_m >= 1.5
-                    else f"{word}, close"
-                )
-                if p.verbosity >= 1:
-                    text += ", " + direction_words(hz.bearing_deg, p.direction_style)
-                self._emit(out, t_s, frame, kind, hz.bearing_deg, hz.distance_m, text)
-                self._armed[kind] = False
-                warned = True
+        warned = self._warn(out, t_s, frame, scene.nearest)
         if warned:
             self.state = State.WARNING
             return out

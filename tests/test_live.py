@@ -91,6 +91,7 @@ class TruthSegmenter:
         shared["loads"] = shared.get("loads", 0) + 1
 
     def segment(self, frame: Frame) -> TruthSeg:
+        time.sleep(self.s.get("model_s", 0.0))  # a model slower than the camera
         now = time.perf_counter() - self.s["t0"]
         a, b = self.s.get("model_error", (1e9, 1e9))
         if a <= now < b:
@@ -377,3 +378,16 @@ def test_a_haptic_profile_without_a_device_says_so(tmp_path: Path) -> None:
 def test_assist_run_names_a_bad_haptics_device(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["run", "--haptics", "usb3", "--out", str(tmp_path), "--frames", "2"]) == 2
     assert "--haptics usb3: expected serial:PORT" in capsys.readouterr().err
+
+
+def test_every_frame_gets_a_depth_only_check_even_those_a_slow_model_skips(tmp_path: Path) -> None:
+    summary, cues, _ = run_with_faults(tmp_path, seconds=4.0, model_s=0.15)  # ~6 of 15 fps
+    checks = summary["depth_only"]["checks"]
+    dropped = summary["dropped"]["capture_queue"]
+    assert dropped >= 15  # frames the model had no time for...
+    assert checks >= summary["frames_processed"] + 10  # ...had their depth checked all the same
+    assert summary["stages_ms"]["depth_check"]["n"] == checks
+    assert summary["stages_ms"]["depth_check"]["p50"] < 50  # at capture, not after the model
+    assert not any(c["kind"] == "lost" for c in cues)  # slow is not lost
+    # the sample walk's curb down to the road: warned from depth while the model lagged
+    assert summary["depth_only"]["cues"] >= 1 and "dropoff" in [c["kind"] for c in cues]

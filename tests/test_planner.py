@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from devices.frame import Intrinsics
-from feedback.planner import PlannerConfig, Scene, Tracker, plan
+from feedback.planner import PlannerConfig, Scene, Tracker, depth_hazards, plan
 
 K = Intrinsics.from_fov(160, 120, 70.0, 55.0)
 HEIGHT, PITCH = 1.5, math.radians(20)
@@ -153,3 +153,20 @@ def test_far_depth_noise_does_not_push_a_near_edge_out() -> None:
     s = plan(depth, K, trav, None, None, gravity=g)
     d = s.nearest("dropoff")
     assert d is not None and abs(d.distance_m - 2.5) < 0.25
+
+
+def test_depth_alone_against_an_earlier_plane_finds_the_wall_and_the_drop() -> None:
+    """Frames the model skips: depth and the last full frame's plane give the same hazards."""
+    depth, trav, curb, obst, g = scene()
+    plane = plan(depth, K, trav, curb, obst, gravity=g).plane  # the last full frame: open ground
+    assert plane is not None
+    assert depth_hazards(depth, K, plane, g) == []
+    wall, *_ = scene(wall_y=2.0)
+    ob = [h for h in depth_hazards(wall, K, plane, g) if h.kind == "obstacle"]
+    assert len(ob) == 1 and abs(ob[0].distance_m - 2.0) < 0.2 and abs(ob[0].bearing_deg) < 10
+    drop, *_ = scene(drop_y=2.5)
+    d = [h for h in depth_hazards(drop, K, plane, g) if h.kind == "dropoff"]
+    assert len(d) == 1 and abs(d[0].distance_m - 2.5) < 0.2
+    assert d[0].height_m == pytest.approx(-0.15, abs=0.02)
+    # without gravity the earlier plane's own orientation is used
+    assert [h.kind for h in depth_hazards(wall, K, plane)] == ["obstacle"]

@@ -132,3 +132,34 @@ def test_a_one_frame_phantom_step_is_not_warned_a_real_one_is() -> None:
     scenes = flicker + [quiet] * 10 + [curb] * 3  # flickers, never 3 sightings in 0.5 s; then real
     cues = [c for c in run(s, scenes) if c.kind == "curb"]
     assert [c.frame for c in cues] == [len(scenes) - 1]  # warned on the third sighting
+
+
+def test_depth_only_frames_stop_and_warn_sharing_the_full_frames_arming() -> None:
+    s = Scheduler(load_feedback_profile("default"))
+    assert s.update_hazards(0.0, 0, [Hazard("obstacle", 0.6, 0.0)]) == []  # nothing seen yet
+    run(s, [sc() for _ in range(3)])  # guiding
+    cues = s.update_hazards(0.25, 4, [Hazard("obstacle", 0.6, 5.0)])
+    assert [c.kind for c in cues] == ["stop"] and s.state is State.STOPPED
+    # the next full frame sees it too: not said again
+    assert s.update(0.3, 5, sc(hazards=[Hazard("obstacle", 0.6, 5.0)])) == []
+    # once clear, a depth-only obstacle within warn_m is warned like a full frame's, once
+    s.update(1.0, 15, sc())
+    s.update(4.0, 60, sc())
+    first = s.update_hazards(6.0, 90, [Hazard("obstacle", 2.0, 0.0)])
+    assert [c.kind for c in first] == ["obstacle"] and s.state is State.WARNING
+    assert s.update(6.1, 91, sc(hazards=[Hazard("obstacle", 1.9, 0.0)])) == []
+    # depth-only frames never guide, and say nothing while perception is lost
+    s.update(9.0, 135, None)
+    s.update(9.5, 142, None)
+    assert s.state is State.LOST
+    assert s.update_hazards(9.6, 143, [Hazard("obstacle", 0.5, 0.0)]) == []
+
+
+def test_a_frame_seen_twice_counts_once_towards_confirming_a_step() -> None:
+    s = Scheduler(load_feedback_profile("default"))
+    run(s, [sc() for _ in range(3)])
+    drop = [Hazard("dropoff", 2.5, 0.0, -0.15)]
+    for k in (3, 4):  # depth-only check and full plan of the same two frames
+        assert s.update_hazards(k / 15, k, drop) == []
+        assert s.update(k / 15, k, sc(hazards=drop)) == []
+    assert [c.kind for c in s.update(5 / 15, 5, sc(hazards=drop))] == ["dropoff"]  # the third
