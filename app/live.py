@@ -253,6 +253,7 @@ class LiveLoop:
         self._t_session = 0.0
         self._camera: Camera | None = None
         self._segmenter: SegmenterLike | None = None
+        self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
     # -- logging ---------------------------------------------------------------------------
 
@@ -792,6 +793,7 @@ class LiveLoop:
                     self.notice(str(exc))
                     break
         self._t_start = time.perf_counter()
+        cpu0 = time.process_time()
         threads = [
             threading.Thread(target=self._guard(fn), name=name, daemon=True)
             for fn, name in (
@@ -810,6 +812,7 @@ class LiveLoop:
             self.stop_event.set()
             for th in threads:
                 th.join(10.0)
+        self.cpu_s["process"] = time.process_time() - cpu0
         wall = time.perf_counter() - self._t_start
         summary = self._summary(wall)
         (o.out / "latency.json").write_text(json.dumps(summary, indent=1) + "\n")
@@ -824,14 +827,34 @@ class LiveLoop:
     def _guard(self, fn: Callable[[], None]) -> Callable[[], None]:
         """A thread body that logs an unexpected exception and stops the run cleanly."""
 
+        name = fn.__name__.strip("_")
+
         def body() -> None:
+            t0 = time.thread_time()
             try:
                 fn()
             except Exception as exc:
-                self.event("error", fn.__name__.strip("_"), f"stopped: {type(exc).__name__}: {exc}")
+                self.event("error", name, f"stopped: {type(exc).__name__}: {exc}")
                 self.stop_event.set()
+            finally:
+                self.cpu_s[name] = time.thread_time() - t0
 
         return body
+
+    def _cpu_per_frame(self, frames: int, wall_s: float) -> dict[str, float | None]:
+        """Where the CPU went, per processed frame: each stage thread's own time, and the
+        segment stage with onnxruntime's pool threads (the process's CPU less the other
+        stages; speech and haptics threads, small, count there too). On a machine whose cores
+        the model fills, the other stages' share is what the throughput loses."""
+        cpu = self.cpu_s
+        if frames == 0 or "process" not in cpu:
+            return {}
+        own = {k: cpu.get(k, 0.0) for k in ("capture", "feedback", "outputs")}
+        out: dict[str, float | None] = {k: round(1000 * v / frames, 2) for k, v in own.items()}
+        out["segment"] = round(1000 * max(0.0, cpu["process"] - sum(own.values())) / frames, 2)
+        out["total"] = round(1000 * cpu["process"] / frames, 2)
+        out["cores_busy"] = round(cpu["process"] / wall_s, 2) if wall_s > 0 else None
+        return out
 
     def _summary(self, wall_s: float) -> dict[str, Any]:
         c = self.counts
@@ -875,6 +898,7 @@ class LiveLoop:
                 )
             },
             "depth_only": {"checks": c["depth_checks"], "cues": c["depth_cues"]},
+            "cpu_ms_per_frame": self._cpu_per_frame(processed, wall_s),
             "audio": {
                 "live": self._live is not None,
                 "device_latency_ms": self.audio_latency_ms,

@@ -13,7 +13,10 @@ What it measures, on one walk (the bundled sample unless --walk) at its own reso
   every 250 frames; growth is measured from the first tenth of the run (after warm-up) to the
   end;
 - real time: one pass of the walk at its own frame rate, where frames wait in the queue
-  and full queues drop the oldest, as on a live camera.
+  and full queues drop the oldest, as on a live camera;
+- CPU per frame: the model alone, and the pipeline's stage threads (capture, feedback,
+  outputs; segment with onnxruntime's pool): where the model fills the cores, the other
+  stages' share of CPU is what the throughput ratio loses.
 Model-only and pipeline runs alternate `--reps` times on this shared machine; medians are
 reported, so a noisy neighbour moves both alike. Glass-to-cue percentiles pool the cues of all
 repetitions (a walk gives only a handful each), and say how many there were.
@@ -51,15 +54,16 @@ def model_only(model: Path, walk: Path, frames: int, spin: bool = True) -> dict[
     for f in decoded[:5]:
         seg.segment(f)
     times = []
-    t_all = time.perf_counter()
+    t_all, cpu0 = time.perf_counter(), time.process_time()
     for i in range(frames):
         t0 = time.perf_counter()
         seg.segment(decoded[i % len(decoded)])
         times.append(time.perf_counter() - t0)
-    wall = time.perf_counter() - t_all
+    wall, cpu = time.perf_counter() - t_all, time.process_time() - cpu0
     return {
         "spin": spin,
         "fps": round(frames / wall, 2),
+        "cpu_ms_per_frame": round(1000 * cpu / frames, 2),
         "latency_ms_p50": round(1000 * statistics.median(times), 2),
         "latency_ms_p95": round(1000 * sorted(times)[int(0.95 * (len(times) - 1))], 2),
     }
@@ -120,6 +124,7 @@ def pipeline(
         "cues": s["cues"],
         "dropped": s["dropped"],
         "faults": {k: v for k, v in s["faults"].items() if v},
+        "cpu_ms_per_frame": s["cpu_ms_per_frame"],
     }
     if memory and samples:
         base_n = max((frames or 0) // 10, 1)
@@ -181,6 +186,12 @@ def run(
         "glass_to_feedback_p95_ms": med(("pipeline", "glass_to_feedback_ms", "p95")),
         "memory": mem,
         "realtime": real,
+        # CPU per frame (core-ms): the model alone, and the pipeline's stages (median over reps)
+        "model_only_cpu_ms": med(("model_only", "cpu_ms_per_frame")),
+        "pipeline_cpu_ms": {
+            k: med(("pipeline", "cpu_ms_per_frame", k))
+            for k in ("capture", "segment", "feedback", "outputs", "total", "cores_busy")
+        },
     }
     res["throughput_ratio"] = round(res["pipeline_fps"] / model_fps, 3)
     res["throughput_ratio_video"] = round(res["pipeline_video_fps"] / model_fps, 3)
@@ -197,6 +208,8 @@ def run(
 def report(res: dict[str, Any]) -> str:
     m = res["model_only_latency_ms"]
     mem = res["memory"]
+    c = res["pipeline_cpu_ms"]
+    around = c["capture"] + c["feedback"] + c["outputs"]
     real = res["realtime"]
     lines = [
         f"model only:            {res['model_only_fps']:.1f} fps, {m:.1f} ms per frame (median), "
@@ -210,6 +223,11 @@ def report(res: dict[str, Any]) -> str:
         f"{res['glass_to_cue_n']} cues over the repetitions",
         f"glass-to-feedback:     p50 {res['glass_to_feedback_p50_ms']:.1f} ms, "
         f"p95 {res['glass_to_feedback_p95_ms']:.1f} ms (every frame)",
+        f"CPU per frame:         model alone {res['model_only_cpu_ms']:.1f} core-ms; pipeline "
+        f"segment {c['segment']:.1f}, capture {c['capture']:.1f}, feedback {c['feedback']:.1f}, "
+        f"outputs {c['outputs']:.1f} ({c['cores_busy']:.2f} cores busy): the stages around the "
+        f"model take {around:.1f} core-ms = {100 * around / res['model_only_cpu_ms']:.0f} % of "
+        f"the model's own",
         f"memory over {mem['frames']} frames: {mem['rss_mb'][0][1]:.0f} -> {mem['rss_mb'][-1][1]:.0f} MB, "
         f"growth {mem['rss_growth_pct']:+.1f} % after warm-up",
         f"real time ({real['frames']} frames at the walk's rate): glass-to-cue p50 "

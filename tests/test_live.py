@@ -10,6 +10,7 @@ model end to end.
 from __future__ import annotations
 
 import json
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -162,6 +163,12 @@ def test_a_clean_run_guides_and_never_says_lost(tmp_path: Path) -> None:
     assert not any(summary["faults"].values())
     for key in ("queue_wait", "model", "plan", "glass_to_feedback"):
         assert summary["stages_ms"][key]["n"] == summary["frames_processed"]
+    cpu = summary["cpu_ms_per_frame"]  # where the CPU went: each stage thread, and the whole
+    assert cpu["feedback"] > 0 and cpu["segment"] >= 0 and cpu["capture"] > 0
+    parts = cpu["capture"] + cpu["segment"] + cpu["feedback"] + cpu["outputs"]
+    assert parts == pytest.approx(cpu["total"], abs=0.05) and 0 < cpu["cores_busy"] <= (
+        os.cpu_count() or 64
+    )
 
 
 def test_camera_disconnect_says_lost_then_back_after_reopening(tmp_path: Path) -> None:
@@ -272,7 +279,9 @@ def test_the_live_benchmark_runs_and_reports_every_target(tmp_path: Path, capsys
     assert len(res["targets"]) == 4 and res["model_only_fps"] > 0 and res["pipeline_fps"] > 0
     assert res["memory"]["frames"] == 30 and len(res["memory"]["rss_mb"]) >= 1
     assert res["realtime"]["frames"] > 0  # one pass of the sample walk at its own pace
+    assert res["model_only_cpu_ms"] > 0 and res["pipeline_cpu_ms"]["segment"] > 0
     text = capsys.readouterr().out
+    assert "CPU per frame" in text
     assert "glass-to-cue" in text and "of model only" in text
 
 
