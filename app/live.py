@@ -19,8 +19,7 @@ Threads joined by bounded queues:
   checked; `--fast` replay, where every frame is planned in turn, has no such check). Then it
   plans the model's results (ground, free space, hazards), schedules cues, renders them
   (earcons, sonification and haptics at once; speech on its own thread) and is the watchdog:
-  it wakes
-  at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
+  it wakes at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
   disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
   the cause, then `perception back` when scenes return. A lost audio device is announced the
   same way (on haptics and in the log) and reopened with backoff. A live haptic device

@@ -153,17 +153,25 @@ class Scheduler:
         return out[0]
 
     def _warn(
-        self, out: list[Cue], t_s: float, frame: int, nearest: Callable[[str], Hazard | None]
+        self,
+        out: list[Cue],
+        t_s: float,
+        frame: int,
+        nearest: Callable[[str], Hazard | None],
+        rearm: bool = True,
     ) -> bool:
-        """Curb, drop-off and obstacle warnings for one frame's hazards; True if any."""
+        """Curb, drop-off and obstacle warnings for one frame's hazards; True if any.
+        rearm: this frame may re-arm a warning (full frames; depth-only ones, which see no
+        curb class, only keep a hazard 'seen', so they can warn earlier but never twice)."""
         p = self.p
         warned = False
         for kind, word in (("dropoff", "drop-off"), ("curb", "curb"), ("obstacle", "obstacle")):
             hz = nearest(kind) or (nearest("step") if kind == "curb" else None)
             if hz is not None:
                 self._last_seen[kind] = t_s
-            if (hz is not None and hz.distance_m > p.warn_m + self.rearm_m) or (
-                hz is None and t_s - self._last_seen.get(kind, -1e9) > self.forget_s
+            if rearm and (
+                (hz is not None and hz.distance_m > p.warn_m + self.rearm_m)
+                or (hz is None and t_s - self._last_seen.get(kind, -1e9) > self.forget_s)
             ):
                 self._armed[kind] = True
             confirmed = True
@@ -195,11 +203,11 @@ class Scheduler:
         return warned
 
     def update_hazards(self, t_s: float, frame: int, hazards: list[Hazard]) -> list[Cue]:
-        """Cues for a frame the model had no time for, from its depth-only hazards
+        """Cues for a new frame before (or without) the model's result, from its depth-only hazards
         (`planner.depth_hazards`): `stop` for an obstacle closer than stop_m, and the same
-        warnings (sharing their arming, confirmation and rate limits with full frames).
-        Nothing while perception is lost; no directions (there is no free space without the
-        segmentation), and it never ends a stop: only a full frame does.
+        warnings (sharing their arming, confirmation and rate limits with full frames; only
+        full frames re-arm). Nothing while perception is lost; no directions (there is no free
+        space without the segmentation), and it never ends a stop: only a full frame does.
         """
         out: list[Cue] = []
         if self.state in (State.LOST, State.STARTING):
@@ -216,7 +224,7 @@ class Scheduler:
                 self._armed["stop"] = False
             self.state = State.STOPPED
             return out
-        if self.state is not State.STOPPED and self._warn(out, t_s, frame, nearest):
+        if self.state is not State.STOPPED and self._warn(out, t_s, frame, nearest, rearm=False):
             self.state = State.WARNING
         return out
 

@@ -163,3 +163,15 @@ def test_a_frame_seen_twice_counts_once_towards_confirming_a_step() -> None:
         assert s.update_hazards(k / 15, k, drop) == []
         assert s.update(k / 15, k, sc(hazards=drop)) == []
     assert [c.kind for c in s.update(5 / 15, 5, sc(hazards=drop))] == ["dropoff"]  # the third
+
+
+def test_depth_only_frames_never_rearm_a_warning() -> None:
+    """They see no curb class: a far step they see must not make the curb be said again."""
+    s = Scheduler(load_feedback_profile("default"))
+    curb = [Hazard("curb", 2.5, 0.0)]
+    cues = run(s, [sc(hazards=curb) for _ in range(4)])
+    assert [c.kind for c in cues if c.kind == "curb"] == ["curb"]
+    far_step = [Hazard("step", 4.6, 0.0, 0.1)]  # beyond warn_m + rearm_m
+    for k in range(4, 40):
+        s.update_hazards(k / 15, k, far_step)
+        assert [c.kind for c in s.update(k / 15, k, sc(hazards=curb))] == []
