@@ -983,4 +983,11 @@ def format_summary(r: RunResult) -> str:
         f"{s['cues']} cues ({kinds}); glass-to-cue p50 {g['p50']} ms, p95 {g['p95']} ms",
         f"faults: {faults}",
     ]
+    d = s["depth_only"]
+    if d["checks"]:
+        lines.insert(
+            2,
+            f"depth-only checks: {d['checks']} frames, "
+            f"{s['stages_ms']['depth_check']['p50']} ms after capture (p50), {d['cues']} cues",
+        )
     return "\n".join(lines)
