@@ -14,6 +14,9 @@ Pure functions plus a small temporal filter; no I/O. Steps:
    neighbouring cells along the walking direction, as drop-offs or steps; obstacles in the body
    corridor with their nearest distance and bearing.
 5. `Tracker` smooths the bearing with hysteresis so guidance does not jitter.
+
+`depth_hazards` is step 4 from depth alone, against an earlier frame's ground plane: the live
+loop runs it on every new frame, so close obstacles and drop-offs do not wait for the model.
 """
 
 from __future__ import annotations
@@ -108,22 +111,15 @@ def plan(
 ) -> Scene:
     """One frame. depth: float32 HxW metres (NaN invalid); masks: bool HxW."""
     cfg = cfg or PlannerConfig()
-    if cfg.stride > 1:  # sample pixels (s*u, s*v) exactly: intrinsics divided by the stride
-        s = cfg.stride
-        depth = np.ascontiguousarray(depth[::s, ::s])
-        K = Intrinsics(depth.shape[1], depth.shape[0], K.fx / s, K.fy / s, K.cx / s, K.cy / s)
+    s = cfg.stride
+    if s > 1:
         traversable = traversable[::s, ::s]
         curb = None if curb is None else curb[::s, ::s]
         obstacle = None if obstacle is None else obstacle[::s, ::s]
         road = None if road is None else road[::s, ::s]
     bearings = np.arange(-cfg.field_deg + cfg.bin_deg / 2, cfg.field_deg, cfg.bin_deg)
     none = Scene(False, None, bearings, np.zeros(len(bearings)), None, [], 0.0, True)
-    # from here on only the pixels with usable depth, as 1-D arrays in row-major order (a
-    # third to a half of the pixels have none: sky, glare, beyond range)
-    valid = (depth > 0.1) & (depth < cfg.max_range_m)  # False for NaN (no depth) too
-    z = depth[valid].astype(np.float32, copy=False)
-    rx, ry = K.rays()
-    pts = np.stack([rx[valid] * z, ry[valid] * z, z], axis=1)  # float32 Nx3 camera frame
+    valid, pts = _points(depth, K, cfg)
     trav = traversable[valid]
     ground_pts = np.compress(trav, pts, axis=0)  # rows where true (faster than pts[trav])
     if len(ground_pts) < 60:
@@ -139,18 +135,7 @@ def plan(
     if plane is None:
         return none
     plane = _standing_level(plane, ground_pts, up)
-    # ground coordinates of every point: right, forward, height above the plane
-    axes = np.stack(ground_frame(plane), axis=1).astype(np.float32)
-    ground = pts @ axes
-    x, f = ground[:, 0], ground[:, 1]
-    hgt = ground[:, 2] - np.float32(plane.d)
-    # grid: columns x in [-R, R], rows f in [0, R]
-    n_f = int(cfg.max_range_m / cfg.cell_m)
-    n_x = 2 * n_f
-    ix = np.floor((x + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
-    iz = np.floor(f / cfg.cell_m).astype(np.int64)
-    inside = (ix >= 0) & (ix < n_x) & (iz >= 0) & (iz < n_f)
-    cell = iz * n_x + ix  # flat grid index (meaningful where inside)
+    hgt, cell, inside, n_f, n_x = _cells(pts, plane, cfg)
     obst_mask = obstacle[valid] if obstacle is not None else None
     ground_px = inside & trav & (np.abs(hgt) < cfg.step_m * 0.75 + 0.05)
     seen_ground = inside & (np.abs(hgt) < 0.5)
@@ -169,12 +154,7 @@ def plan(
         curb_cells.reshape(-1)[cell[inside & curb[valid]]] = True
     if road is not None:
         road_cells.reshape(-1)[cell[ground_px & road[valid]]] = True
-    # ground height per cell (mean over seen ground-ish points) for step detection
-    flat = cell[seen_ground]
-    hsum = np.bincount(flat, weights=hgt[seen_ground], minlength=size).reshape(n_f, n_x)
-    hcnt = np.bincount(flat, minlength=size).reshape(n_f, n_x)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        hcell = np.where(hcnt > 0, hsum / hcnt, np.nan)
+    hcell = _cell_heights(hgt, cell, seen_ground, n_f, n_x)
     free &= ~occ
     # polar free space along rays from the walker's feet (grid origin: x = 0, f = 0), all bearings
     # at once. The camera never sees its own feet: unseen cells before the first seen one are
@@ -223,6 +203,48 @@ def plan(
     return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path)
 
 
+def _points(depth: np.ndarray, K: Intrinsics, cfg: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The pixels with usable depth (bool mask of the strided image) and their camera-frame
+    points, float32 Nx3 in row-major order. Every `stride`-th pixel (s*u, s*v) exactly, with
+    the intrinsics divided by the stride; a third to a half of the pixels have no depth (sky,
+    glare, beyond range), so all later steps work on these 1-D arrays only."""
+    s = cfg.stride
+    if s > 1:
+        depth = np.ascontiguousarray(depth[::s, ::s])
+        K = Intrinsics(depth.shape[1], depth.shape[0], K.fx / s, K.fy / s, K.cx / s, K.cy / s)
+    valid = (depth > 0.1) & (depth < cfg.max_range_m)  # False for NaN (no depth) too
+    z = depth[valid].astype(np.float32, copy=False)
+    rx, ry = K.rays()
+    return valid, np.stack([rx[valid] * z, ry[valid] * z, z], axis=1)
+
+
+def _cells(
+    pts: np.ndarray, plane: Plane, cfg: PlannerConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """Each point's height above the plane, its flat index in the top-down grid (columns x in
+    [-R, R], rows forward in [0, R]) and whether it falls inside; the grid's rows and columns."""
+    axes = np.stack(ground_frame(plane), axis=1).astype(np.float32)
+    ground = pts @ axes  # right, forward, up
+    hgt = ground[:, 2] - np.float32(plane.d)
+    n_f = int(cfg.max_range_m / cfg.cell_m)
+    n_x = 2 * n_f
+    ix = np.floor((ground[:, 0] + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
+    iz = np.floor(ground[:, 1] / cfg.cell_m).astype(np.int64)
+    inside = (ix >= 0) & (ix < n_x) & (iz >= 0) & (iz < n_f)
+    return hgt, iz * n_x + ix, inside, n_f, n_x
+
+
+def _cell_heights(
+    hgt: np.ndarray, cell: np.ndarray, seen: np.ndarray, n_f: int, n_x: int
+) -> np.ndarray:
+    """Mean height of the `seen` points per grid cell (NaN where none), for step detection."""
+    flat = cell[seen]
+    hsum = np.bincount(flat, weights=hgt[seen], minlength=n_f * n_x).reshape(n_f, n_x)
+    hcnt = np.bincount(flat, minlength=n_f * n_x).reshape(n_f, n_x)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(hcnt > 0, hsum / hcnt, np.nan)
+
+
 def depth_hazards(
     depth: np.ndarray,
     K: Intrinsics,
@@ -232,38 +254,21 @@ def depth_hazards(
 ) -> list[Hazard]:
     """Obstacles, drop-offs and steps in the walking corridor from depth alone.
 
-    For frames the model has no time for: the ground is the plane of a recent full plan
+    For each new frame before (or without) the model's result, as the live loop does for
+    every frame from a live camera: the ground is the plane of a recent full plan
     (re-oriented by this frame's gravity when the IMU gives it, so a nod of the head does not
     tilt it), and the cells, thresholds and step rules are the planner's own (`plan` step 4),
     without the segmentation (no curb class, no obstacle class: only geometry).
     """
     cfg = cfg or PlannerConfig()
-    s = cfg.stride
-    if s > 1:
-        depth = np.ascontiguousarray(depth[::s, ::s])
-        K = Intrinsics(depth.shape[1], depth.shape[0], K.fx / s, K.fy / s, K.cx / s, K.cy / s)
     if gravity is not None:
         plane = Plane(-np.asarray(gravity, float) / np.linalg.norm(gravity), plane.d, plane.inliers)
-    valid = (depth > 0.1) & (depth < cfg.max_range_m)
-    z = depth[valid].astype(np.float32, copy=False)
-    rx, ry = K.rays()
-    pts = np.stack([rx[valid] * z, ry[valid] * z, z], axis=1)
-    ground = pts @ np.stack(ground_frame(plane), axis=1).astype(np.float32)
-    hgt = ground[:, 2] - np.float32(plane.d)
-    n_f = int(cfg.max_range_m / cfg.cell_m)
-    n_x = 2 * n_f
-    ix = np.floor((ground[:, 0] + cfg.max_range_m) / cfg.cell_m).astype(np.int64)
-    iz = np.floor(ground[:, 1] / cfg.cell_m).astype(np.int64)
-    inside = (ix >= 0) & (ix < n_x) & (iz >= 0) & (iz < n_f)
-    cell = iz * n_x + ix
-    size = n_f * n_x
+    _valid, pts = _points(depth, K, cfg)
+    hgt, cell, inside, n_f, n_x = _cells(pts, plane, cfg)
     obst = inside & (hgt > cfg.obstacle_min_m) & (hgt < cfg.obstacle_max_m)
-    occ = (np.bincount(cell[obst], minlength=size) >= cfg.min_points).reshape(n_f, n_x)
-    seen = inside & (np.abs(hgt) < 0.5)
-    hsum = np.bincount(cell[seen], weights=hgt[seen], minlength=size).reshape(n_f, n_x)
-    hcnt = np.bincount(cell[seen], minlength=size).reshape(n_f, n_x)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        hcell = np.where((hcnt > 0) & ~occ, hsum / hcnt, np.nan)  # an obstacle's foot is no step
+    occ = (np.bincount(cell[obst], minlength=n_f * n_x) >= cfg.min_points).reshape(n_f, n_x)
+    hcell = _cell_heights(hgt, cell, inside & (np.abs(hgt) < 0.5), n_f, n_x)
+    hcell[occ] = np.nan  # an obstacle's foot is no step
     return _hazards(cfg, occ, np.zeros((n_f, n_x), bool), hcell, n_x)
 
 
