@@ -21,7 +21,8 @@ Threads joined by bounded queues:
   (earcons, sonification and haptics at once; speech on its own thread) and is the watchdog:
   it wakes at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
   disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
-  the cause, then `perception back` when scenes return. A lost audio device is announced the
+  the cause, then `perception back` when scenes return; a camera read blocked for 2 s is
+  abandoned and the camera reopened from a new capture thread. A lost audio device is announced the
   same way (on haptics and in the log) and reopened with backoff. A live haptic device
   (`RunOptions.haptics`, `--haptics`) gets each pulse at its time from its own thread; one that
   fails is announced (`vibration lost`; a profile without sound or speech then speaks and
@@ -79,6 +80,7 @@ MODEL_RELOAD_AFTER = 5  # consecutive model exceptions before the model is reloa
 STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much longer
 BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 3.0)  # reopen / reload waits, the last one repeating
 DEPTH_PLANE_MAX_AGE_S = 1.0  # depth-only checks use a full frame's ground plane this recent
+READ_STUCK_S = 2.0  # a camera read blocked this long is abandoned and the camera reopened
 
 
 class SegmenterLike(Protocol):
@@ -251,6 +253,9 @@ class LiveLoop:
         self.duration_s = 0.0
         self._t_session = 0.0
         self._camera: Camera | None = None
+        self._cap_gen = 0  # the current capture thread's generation (older ones were abandoned)
+        self._reading: tuple[int, float, Camera] | None = None  # (gen, since, camera) in read()
+        self._capture_threads: list[threading.Thread] = []
         self._segmenter: SegmenterLike | None = None
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
@@ -275,11 +280,11 @@ class LiveLoop:
 
     # -- capture ---------------------------------------------------------------------------
 
-    def _capture(self) -> None:
+    def _capture(self, gen: int = 0) -> None:
         cam, self._camera = self._camera, None
         attempt = 0
         t0_ns: int | None = None
-        while not self.stop_event.is_set():
+        while not self.stop_event.is_set() and gen == self._cap_gen:
             if cam is None:
                 try:
                     cam = self.open_camera()
@@ -297,7 +302,15 @@ class LiveLoop:
                     self.stop_event.wait(wait)
                     continue
             try:
-                frame = cam.read()
+                self._reading = (gen, time.perf_counter(), cam)
+                try:
+                    frame = cam.read()
+                finally:
+                    if gen == self._cap_gen:
+                        self._reading = None
+                if gen != self._cap_gen:  # abandoned while blocked: a new thread has taken over
+                    _close_quietly(cam)
+                    return
             except EndOfStream:
                 break
             except (FrameError, WalkError) as exc:  # one bad frame: skip it, keep the camera
@@ -305,6 +318,8 @@ class LiveLoop:
                 self.event("warning", "camera", f"corrupt frame skipped ({exc})")
                 continue
             except Exception as exc:  # disconnected, timed out, SDK failure: reopen
+                if gen != self._cap_gen:
+                    return
                 self.counts["camera_errors"] += 1
                 self._camera_down = f"{type(exc).__name__}: {exc}"
                 self.event("error", "camera", f"read failed ({exc}); reopening")
@@ -332,10 +347,40 @@ class LiveLoop:
                 self.seg_q.put(job)
                 self.depth_q.put(job)  # its depth is checked at once, whatever the model's pace
                 self.fb_q.wake()
+        if gen != self._cap_gen:
+            return  # abandoned: the thread that took over ends the stream
         if cam is not None:
             with contextlib.suppress(Exception):
                 cam.close()
         self._put_end(self.seg_q)
+
+    def _unstick_camera(self, now: float) -> None:
+        """The watchdog's part for a camera whose read() never returns (a hung SDK call: the
+        backends' own timeouts did not fire): after READ_STUCK_S that capture thread is
+        abandoned, the camera closed from the side (which unblocks some SDKs), and a new
+        capture thread reopens it with backoff. Announced as `camera lost` already."""
+        reading = self._reading
+        if reading is None or self.stop_event.is_set():
+            return
+        gen, since, cam = reading
+        if gen != self._cap_gen or now - since < READ_STUCK_S:
+            return
+        self._cap_gen += 1
+        self._reading = None
+        self.counts["camera_stuck"] += 1
+        self._camera_down = f"read() blocked for {now - since:.1f} s"
+        self.event(
+            "error", "camera", f"read() blocked for {now - since:.1f} s; abandoning it, reopening"
+        )
+        threading.Thread(target=_close_quietly, args=(cam,), daemon=True).start()
+        self._start_capture(self._cap_gen)
+
+    def _start_capture(self, gen: int) -> None:
+        th = threading.Thread(
+            target=self._guard(lambda: self._capture(gen), "capture"), name="capture", daemon=True
+        )
+        self._capture_threads.append(th)
+        th.start()
 
     def _put_end(self, q: DropQueue[Job]) -> None:
         if self.o.fast:
@@ -538,6 +583,7 @@ class LiveLoop:
                 if dj is not None and last_plane is not None:
                     self._depth_check(dj, last_plane, last_index, now, sched, renderer, cues_file)
                 # the watchdog: nothing usable for STALL_S says so, naming the cause
+                self._unstick_camera(now)
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
                     stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
@@ -795,12 +841,9 @@ class LiveLoop:
         cpu0 = time.process_time()
         threads = [
             threading.Thread(target=self._guard(fn), name=name, daemon=True)
-            for fn, name in (
-                (self._capture, "capture"),
-                (self._segment, "segment"),
-                (self._outputs, "outputs"),
-            )
+            for fn, name in ((self._segment, "segment"), (self._outputs, "outputs"))
         ]
+        self._start_capture(0)
         for th in threads:
             th.start()
         try:
@@ -811,6 +854,8 @@ class LiveLoop:
             self.stop_event.set()
             for th in threads:
                 th.join(10.0)
+            for th in self._capture_threads:  # an abandoned one may stay blocked: no waiting
+                th.join(10.0 if th is self._capture_threads[-1] else 0.1)
         self.cpu_s["process"] = time.process_time() - cpu0
         wall = time.perf_counter() - self._t_start
         summary = self._summary(wall)
@@ -823,10 +868,10 @@ class LiveLoop:
     def stop(self) -> None:
         self.stop_event.set()
 
-    def _guard(self, fn: Callable[[], None]) -> Callable[[], None]:
+    def _guard(self, fn: Callable[[], None], name: str | None = None) -> Callable[[], None]:
         """A thread body that logs an unexpected exception and stops the run cleanly."""
 
-        name = fn.__name__.strip("_")
+        name = name or fn.__name__.strip("_")
 
         def body() -> None:
             t0 = time.thread_time()
@@ -836,7 +881,8 @@ class LiveLoop:
                 self.event("error", name, f"stopped: {type(exc).__name__}: {exc}")
                 self.stop_event.set()
             finally:
-                self.cpu_s[name] = time.thread_time() - t0
+                with self._lock:
+                    self.cpu_s[name] = self.cpu_s.get(name, 0.0) + time.thread_time() - t0
 
         return body
 
@@ -892,6 +938,7 @@ class LiveLoop:
                     "audio_lost",
                     "haptics_lost",
                     "haptics_reopens",
+                    "camera_stuck",
                     "audio_underflows",
                     "late_sounds",
                 )
@@ -921,6 +968,11 @@ def _plan(f: Frame, seg: Any) -> Scene:
         road,
         f.imu.gravity if f.imu else None,
     )
+
+
+def _close_quietly(cam: Camera) -> None:
+    with contextlib.suppress(Exception):
+        cam.close()
 
 
 def _frame_problem(f: Frame) -> str | None:

@@ -40,6 +40,7 @@ class LiveFake(Camera):
     def open(self) -> None:
         s = self.s
         s["opens"] = s.get("opens", 0) + 1
+        self.nth = s["opens"]
         now = time.perf_counter() - s["t0"]
         a, b = s.get("disconnect", (1e9, 1e9))
         if a <= now < b:
@@ -60,6 +61,8 @@ class LiveFake(Camera):
         a, b = s.get("stall", (1e9, 1e9))
         if a <= now < b:
             time.sleep(b - now)  # read blocks, as a stalled USB camera does
+        if now >= s.get("hang", 1e9) and self.nth == 1:
+            s["release"].wait(30.0)  # a hung SDK call: this camera object never returns
         if k in s.get("corrupt", ()):
             raise FrameError("fake: truncated frame buffer")
         f = walk.frame(k % len(walk))
@@ -400,3 +403,24 @@ def test_every_frame_gets_a_depth_only_check_even_those_a_slow_model_skips(tmp_p
     assert not any(c["kind"] == "lost" for c in cues)  # slow is not lost
     # the sample walk's curb down to the road: warned from depth while the model lagged
     assert summary["depth_only"]["cues"] >= 1 and "dropoff" in [c["kind"] for c in cues]
+
+
+def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
+    tmp_path: Path,
+) -> None:
+    import threading
+
+    release = threading.Event()
+    try:
+        summary, cues, shared = run_with_faults(tmp_path, seconds=4.0, hang=1.0, release=release)
+    finally:
+        release.set()
+    lost = _first(cues, "lost", 0.9)
+    assert "camera" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5  # said within 500 ms
+    back = _first(cues, "info", lost["fault_s"])
+    assert back["text"] == "perception back"
+    assert summary["faults"]["camera_stuck"] == 1 and shared["opens"] == 2  # a fresh camera
+    assert back["fault_s"] - 1.0 < 2.0 + 1.0  # abandoned after 2 s, reopened at once
+    assert summary["frames_processed"] >= 55
+    events = (tmp_path / "run" / "events.jsonl").read_text()
+    assert "blocked for" in events and "abandoning it" in events
