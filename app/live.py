@@ -22,7 +22,8 @@ Threads joined by bounded queues:
   it wakes at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
   disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
   the cause, then `perception back` when scenes return; a camera read blocked for 2 s is
-  abandoned and the camera reopened from a new capture thread. A lost audio device is announced the
+  abandoned and the camera reopened from a new capture thread, and a model call blocked for 3 s
+  (and ten times its median) likewise, the model loaded again in a new segment thread. A lost audio device is announced the
   same way (on haptics and in the log) and reopened with backoff. A live haptic device
   (`RunOptions.haptics`, `--haptics`) gets each pulse at its time from its own thread; one that
   fails is announced (`vibration lost`; a profile without sound or speech then speaks and
@@ -43,6 +44,7 @@ import contextlib
 import dataclasses
 import json
 import logging
+import statistics
 import sys
 import threading
 import time
@@ -81,6 +83,7 @@ STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much lo
 BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 3.0)  # reopen / reload waits, the last one repeating
 DEPTH_PLANE_MAX_AGE_S = 1.0  # depth-only checks use a full frame's ground plane this recent
 READ_STUCK_S = 2.0  # a camera read blocked this long is abandoned and the camera reopened
+MODEL_STUCK_S = 3.0  # a model call running this long (and 10x its median) is abandoned
 
 
 class SegmenterLike(Protocol):
@@ -256,6 +259,10 @@ class LiveLoop:
         self._cap_gen = 0  # the current capture thread's generation (older ones were abandoned)
         self._reading: tuple[int, float, Camera] | None = None  # (gen, since, camera) in read()
         self._capture_threads: list[threading.Thread] = []
+        self._seg_gen = 0  # the same for the segment thread
+        self._segmenting: tuple[int, float] | None = None  # (gen, since) in segment()
+        self._model_s: collections.deque[float] = collections.deque(maxlen=32)  # recent calls
+        self._segment_threads: list[threading.Thread] = []
         self._segmenter: SegmenterLike | None = None
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
@@ -375,11 +382,39 @@ class LiveLoop:
         threading.Thread(target=_close_quietly, args=(cam,), daemon=True).start()
         self._start_capture(self._cap_gen)
 
+    def _unstick_model(self, now: float) -> None:
+        """The watchdog's part for a model call that never returns (a hung accelerator or
+        runtime): once it has run MODEL_STUCK_S and ten times its recent median, that segment
+        thread is abandoned and a new one loads the model again (with backoff). Announced as
+        `vision stopped` already."""
+        running = self._segmenting
+        if running is None or self.stop_event.is_set():
+            return
+        gen, since = running
+        usual = statistics.median(self._model_s) if self._model_s else 0.0
+        if gen != self._seg_gen or now - since < max(MODEL_STUCK_S, 10.0 * usual):
+            return
+        self._seg_gen += 1
+        self._segmenting = None
+        self.counts["model_stuck"] += 1
+        self._model_down = f"segment() blocked for {now - since:.1f} s"
+        self.event(
+            "error", "model", f"segment() blocked for {now - since:.1f} s; abandoning it, reloading"
+        )
+        self._start_segment(self._seg_gen)
+
     def _start_capture(self, gen: int) -> None:
         th = threading.Thread(
             target=self._guard(lambda: self._capture(gen), "capture"), name="capture", daemon=True
         )
         self._capture_threads.append(th)
+        th.start()
+
+    def _start_segment(self, gen: int) -> None:
+        th = threading.Thread(
+            target=self._guard(lambda: self._segment(gen), "segment"), name="segment", daemon=True
+        )
+        self._segment_threads.append(th)
         th.start()
 
     def _put_end(self, q: DropQueue[Job]) -> None:
@@ -390,12 +425,12 @@ class LiveLoop:
 
     # -- segment ---------------------------------------------------------------------------
 
-    def _segment(self) -> None:
+    def _segment(self, gen: int = 0) -> None:
         segmenter, self._segmenter = self._segmenter, None
         failures = 0
         reload_at = 0.0
         reloads = 0
-        while True:
+        while gen == self._seg_gen:
             job = self.seg_q.get(TICK_S)
             if job is None:
                 if self.stop_event.is_set():
@@ -425,10 +460,21 @@ class LiveLoop:
                 job.error = f"model unavailable: {self._model_down}"
             else:
                 try:
-                    job.seg = segmenter.segment(job.frame)
+                    t0 = time.perf_counter()
+                    self._segmenting = (gen, t0)
+                    try:
+                        job.seg = segmenter.segment(job.frame)
+                    finally:
+                        if gen == self._seg_gen:
+                            self._segmenting = None
+                    if gen != self._seg_gen:
+                        return  # abandoned while it ran: a new thread with a new model took over
+                    self._model_s.append(time.perf_counter() - t0)
                     failures = 0
                     self._model_down = None
                 except Exception as exc:  # never let one frame take the loop down
+                    if gen != self._seg_gen:
+                        return
                     failures += 1
                     self.counts["model_errors"] += 1
                     job.error = f"{type(exc).__name__}: {exc}"
@@ -584,6 +630,7 @@ class LiveLoop:
                     self._depth_check(dj, last_plane, last_index, now, sched, renderer, cues_file)
                 # the watchdog: nothing usable for STALL_S says so, naming the cause
                 self._unstick_camera(now)
+                self._unstick_model(now)
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
                     stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
@@ -839,23 +886,20 @@ class LiveLoop:
                     break
         self._t_start = time.perf_counter()
         cpu0 = time.process_time()
-        threads = [
-            threading.Thread(target=self._guard(fn), name=name, daemon=True)
-            for fn, name in ((self._segment, "segment"), (self._outputs, "outputs"))
-        ]
+        outputs = threading.Thread(target=self._guard(self._outputs), name="outputs", daemon=True)
         self._start_capture(0)
-        for th in threads:
-            th.start()
+        self._start_segment(0)
+        outputs.start()
         try:
             self._guard(self._feedback)()
         except KeyboardInterrupt:
             self.event("info", "run", "interrupted (Ctrl-C)")
         finally:
             self.stop_event.set()
-            for th in threads:
-                th.join(10.0)
-            for th in self._capture_threads:  # an abandoned one may stay blocked: no waiting
-                th.join(10.0 if th is self._capture_threads[-1] else 0.1)
+            outputs.join(10.0)
+            for ths in (self._capture_threads, self._segment_threads):
+                for th in ths:  # an abandoned one may stay blocked: no waiting for it
+                    th.join(10.0 if th is ths[-1] else 0.1)
         self.cpu_s["process"] = time.process_time() - cpu0
         wall = time.perf_counter() - self._t_start
         summary = self._summary(wall)
@@ -939,6 +983,7 @@ class LiveLoop:
                     "haptics_lost",
                     "haptics_reopens",
                     "camera_stuck",
+                    "model_stuck",
                     "audio_underflows",
                     "late_sounds",
                 )

@@ -93,10 +93,13 @@ class TruthSegmenter:
         self.s = shared
         self.labels = load_label_set("assist")
         shared["loads"] = shared.get("loads", 0) + 1
+        self.nth = shared["loads"]
 
     def segment(self, frame: Frame) -> TruthSeg:
         time.sleep(self.s.get("model_s", 0.0))  # a model slower than the camera
         now = time.perf_counter() - self.s["t0"]
+        if now >= self.s.get("model_hang", 1e9) and self.nth == 1:
+            self.s["release"].wait(30.0)  # a hung accelerator: this model never returns
         a, b = self.s.get("model_error", (1e9, 1e9))
         if a <= now < b:
             raise RuntimeError("fake: CUDA error: an illegal memory access")
@@ -424,3 +427,24 @@ def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
     assert summary["frames_processed"] >= 55
     events = (tmp_path / "run" / "events.jsonl").read_text()
     assert "blocked for" in events and "abandoning it" in events
+
+
+def test_a_model_call_that_never_returns_is_abandoned_and_the_model_reloaded(
+    tmp_path: Path,
+) -> None:
+    import threading
+
+    release = threading.Event()
+    try:
+        summary, cues, shared = run_with_faults(
+            tmp_path, seconds=4.0, model_hang=1.0, release=release
+        )
+    finally:
+        release.set()
+    lost = _first(cues, "lost", 0.9)
+    assert "vision" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
+    back = _first(cues, "info", lost["fault_s"])
+    assert back["text"] == "perception back" and back["fault_s"] - 1.0 < 3.0 + 1.5
+    assert summary["faults"]["model_stuck"] == 1 and shared["loads"] == 2
+    assert summary["frames_processed"] >= 55
+    assert "abandoning it, reloading" in (tmp_path / "run" / "events.jsonl").read_text()
