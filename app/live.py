@@ -709,6 +709,13 @@ class LiveLoop:
                     self.event("error", "speech", speaker.errors[0])
             if timed is not None:
                 timed.close()
+                if timed.reopen_errors:
+                    self.event(
+                        "error",
+                        "haptics",
+                        f"reopening the vibration device failed {timed.reopen_failures} time(s), "
+                        f"first: {timed.reopen_errors[0]}",
+                    )
             if live is not None:
                 self.audio_latency_ms = round(live.latency_s * 1000.0, 1)
                 self.counts["audio_underflows"] += live.underflows

@@ -133,6 +133,7 @@ class TimedSink:
         self.lost = 0
         self.reopened = 0
         self.reopen_errors: list[str] = []  # the first few failed attempts, for the log
+        self.reopen_failures = 0
         self._attempt = 0
         self._retry_at = 0.0
         self._heap: list[tuple[float, int, Pulse]] = []
@@ -191,6 +192,7 @@ class TimedSink:
         try:
             device = self.reopen()
         except Exception as exc:
+            self.reopen_failures += 1
             if len(self.reopen_errors) < 3:
                 self.reopen_errors.append(f"{type(exc).__name__}: {exc}")
             self._attempt += 1

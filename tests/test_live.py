@@ -381,6 +381,8 @@ def test_a_lost_haptic_device_is_reopened_and_vibration_comes_back(tmp_path: Pat
     lost, back = texts.index("vibration lost, using sound"), texts.index("vibration back")
     assert lost < back
     assert ports and ports[0].lines  # the new device got the pulses after it came back
+    events = (tmp_path / "run" / "events.jsonl").read_text()
+    assert "reopening the vibration device failed" in events and "could not open port" in events
     assert sd.streams  # while vibration was down, the sound card was opened for the fallback
     assert summary["frames_processed"] >= 55
 
