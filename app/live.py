@@ -447,6 +447,7 @@ class LiveLoop:
             if segmenter is None and now >= reload_at:
                 try:
                     segmenter = self.open_segmenter()
+                    _warm_up(segmenter)
                     if reloads:
                         self.event("info", "model", "reloaded")
                     self._model_down = None
@@ -880,6 +881,7 @@ class LiveLoop:
         o.out.mkdir(parents=True, exist_ok=True)
         # a camera or model that cannot start is a clear error now, not a retry loop
         self._segmenter = self.open_segmenter()
+        _warm_up(self._segmenter)  # the first frames are not the slow ones
         cam = self.open_camera()
         cam.open()
         self._camera = cam
@@ -1020,6 +1022,13 @@ def _plan(f: Frame, seg: Any) -> Scene:
         road,
         f.imu.gravity if f.imu else None,
     )
+
+
+def _warm_up(segmenter: SegmenterLike) -> None:
+    """A segmenter's own warm-up (the ONNX runtime's first runs are slow), if it has one."""
+    warm = getattr(segmenter, "warm_up", None)
+    if callable(warm):
+        warm()
 
 
 def _close_quietly(cam: Camera) -> None:

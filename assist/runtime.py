@@ -239,3 +239,11 @@ class Segmenter:
 
     def segment(self, frame: Frame) -> Segmentation:
         return self.segment_image(frame.color)
+
+    def warm_up(self, runs: int = 3) -> None:
+        """Run the model a few times on a blank input: onnxruntime's first runs of a session
+        are slow (about 60, 47, 46 ms, then 31, for the default model on 2 cores) while it
+        plans its memory; the live loop does this before the first frame."""
+        blank = np.zeros((self.meta.height, self.meta.width, 3), np.uint8)
+        for _ in range(runs):
+            self.logits(self.preprocess(blank))

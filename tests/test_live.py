@@ -95,6 +95,9 @@ class TruthSegmenter:
         shared["loads"] = shared.get("loads", 0) + 1
         self.nth = shared["loads"]
 
+    def warm_up(self) -> None:
+        self.s["warm_ups"] = self.s.get("warm_ups", 0) + 1
+
     def segment(self, frame: Frame) -> TruthSeg:
         time.sleep(self.s.get("model_s", 0.0))  # a model slower than the camera
         now = time.perf_counter() - self.s["t0"]
@@ -448,5 +451,6 @@ def test_a_model_call_that_never_returns_is_abandoned_and_the_model_reloaded(
     back = _first(cues, "info", lost["fault_s"])
     assert back["text"] == "perception back" and back["fault_s"] - 1.0 < 3.0 + 1.5
     assert summary["faults"]["model_stuck"] == 1 and shared["loads"] == 2
+    assert shared["warm_ups"] == 2  # each model warmed up before its first frame
     assert summary["frames_processed"] >= 55
     assert "abandoning it, reloading" in (tmp_path / "run" / "events.jsonl").read_text()

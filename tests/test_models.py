@@ -71,6 +71,18 @@ def test_roles_come_from_the_onnx_metadata(tmp_path) -> None:  # type: ignore[no
     assert np.array_equal(out.obstacle, np.isin(out.classes, LABELS.role_ids("obstacle")))
     conf = Segmenter(path, confidence=True).segment_image(rgb).confidence
     assert conf is not None and conf.shape == (75, 101) and conf.min() > 0.0 and conf.max() <= 1.0
+    # warm-up runs the model itself, on the model's input size, and changes no result
+    shapes: list[tuple[int, ...]] = []
+    run = seg.session.run
+
+    def counted(out, feed):  # type: ignore[no-untyped-def]
+        shapes.append(next(iter(feed.values())).shape)
+        return run(out, feed)
+
+    seg.session.run = counted  # type: ignore[method-assign]
+    seg.warm_up(2)
+    assert shapes == [(1, 3, 48, 64)] * 2
+    assert np.array_equal(seg.segment_image(rgb).classes, out.classes)
 
 
 def test_bad_model_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
