@@ -22,9 +22,10 @@ Threads joined by bounded queues:
   it wakes at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
   disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
   the cause, then `perception back` when scenes return; a camera read blocked for 2 s is
-  abandoned and the camera reopened from a new capture thread, and a model call blocked for 3 s
-  (and ten times its median) likewise, the model loaded again in a new segment thread. A lost audio device is announced the
-  same way (on haptics and in the log) and reopened with backoff. A live haptic device
+  abandoned and the camera reopened from a new capture thread, and a model call blocked for
+  3 s (and ten times its median) likewise, the model loaded again in a new segment thread. A
+  lost audio device is announced the same way (on haptics and in the log) and reopened with
+  backoff. A live haptic device
   (`RunOptions.haptics`, `--haptics`) gets each pulse at its time from its own thread; one that
   fails is announced (`vibration lost`; a profile without sound or speech then speaks and
   sounds until it is back), reopened with backoff (`vibration back`), and the pulses still go
@@ -102,16 +103,13 @@ class DropQueue(Generic[T]):
         self._cv = threading.Condition()
         self.dropped = 0
 
-    def put(self, item: T) -> T | None:
-        """Add `item`; returns the oldest item if it had to make room, else None."""
-        old = None
+    def put(self, item: T) -> None:
         with self._cv:
             if len(self._items) >= self.maxsize:
-                old = self._items.popleft()
+                self._items.popleft()
                 self.dropped += 1
             self._items.append(item)
             self._cv.notify_all()
-        return old
 
     def wake(self) -> None:
         """Wake a waiting `get` now (it returns None if there is still nothing)."""
@@ -330,8 +328,7 @@ class LiveLoop:
                 self.counts["camera_errors"] += 1
                 self._camera_down = f"{type(exc).__name__}: {exc}"
                 self.event("error", "camera", f"read failed ({exc}); reopening")
-                with contextlib.suppress(Exception):
-                    cam.close()
+                _close_quietly(cam)
                 cam, attempt = None, 1
                 self.stop_event.wait(BACKOFF_S[0])
                 continue
@@ -357,8 +354,7 @@ class LiveLoop:
         if gen != self._cap_gen:
             return  # abandoned: the thread that took over ends the stream
         if cam is not None:
-            with contextlib.suppress(Exception):
-                cam.close()
+            _close_quietly(cam)
         self._put_end(self.seg_q)
 
     def _unstick_camera(self, now: float) -> None:
@@ -374,11 +370,7 @@ class LiveLoop:
             return
         self._cap_gen += 1
         self._reading = None
-        self.counts["camera_stuck"] += 1
-        self._camera_down = f"read() blocked for {now - since:.1f} s"
-        self.event(
-            "error", "camera", f"read() blocked for {now - since:.1f} s; abandoning it, reopening"
-        )
+        self._camera_down = self._abandon("camera", "read()", now - since, "reopening")
         threading.Thread(target=_close_quietly, args=(cam,), daemon=True).start()
         self._start_capture(self._cap_gen)
 
@@ -391,30 +383,33 @@ class LiveLoop:
         if running is None or self.stop_event.is_set():
             return
         gen, since = running
-        usual = statistics.median(self._model_s) if self._model_s else 0.0
-        if gen != self._seg_gen or now - since < max(MODEL_STUCK_S, 10.0 * usual):
+        if gen != self._seg_gen or now - since < MODEL_STUCK_S:
             return
+        if now - since < 10.0 * statistics.median(self._model_s or [0.0]):
+            return  # a slow model, not a stuck one
         self._seg_gen += 1
         self._segmenting = None
-        self.counts["model_stuck"] += 1
-        self._model_down = f"segment() blocked for {now - since:.1f} s"
-        self.event(
-            "error", "model", f"segment() blocked for {now - since:.1f} s; abandoning it, reloading"
-        )
+        self._model_down = self._abandon("model", "segment()", now - since, "reloading")
         self._start_segment(self._seg_gen)
 
+    def _abandon(self, source: str, call: str, blocked_s: float, then: str) -> str:
+        """Count and log an abandoned call; returns why the stage is down."""
+        why = f"{call} blocked for {blocked_s:.1f} s"
+        self.counts[f"{source}_stuck"] += 1
+        self.event("error", source, f"{why}; abandoning it, {then}")
+        return why
+
     def _start_capture(self, gen: int) -> None:
-        th = threading.Thread(
-            target=self._guard(lambda: self._capture(gen), "capture"), name="capture", daemon=True
-        )
-        self._capture_threads.append(th)
-        th.start()
+        self._start_stage("capture", lambda: self._capture(gen), self._capture_threads)
 
     def _start_segment(self, gen: int) -> None:
-        th = threading.Thread(
-            target=self._guard(lambda: self._segment(gen), "segment"), name="segment", daemon=True
-        )
-        self._segment_threads.append(th)
+        self._start_stage("segment", lambda: self._segment(gen), self._segment_threads)
+
+    def _start_stage(
+        self, name: str, body: Callable[[], None], into: list[threading.Thread]
+    ) -> None:
+        th = threading.Thread(target=self._guard(body, name), name=name, daemon=True)
+        into.append(th)
         th.start()
 
     def _put_end(self, q: DropQueue[Job]) -> None:

@@ -149,10 +149,7 @@ def test_timed_sink_reopens_a_lost_device_with_backoff_and_goes_on() -> None:
 
 
 def test_timed_sink_closes_the_device_it_drove() -> None:
-    class Port(io.BytesIO):
-        pass
-
-    port = Port()
+    port = io.BytesIO()
     own = SerialSink(port)
     own._own = True  # as if SerialSink had opened it itself
     TimedSink(own, time.perf_counter).close()
