@@ -69,6 +69,7 @@ from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
 from feedback.output import LiveOutput, Tee, open_live_output
 from feedback.planner import Scene, Tracker, depth_hazards, plan
+from feedback.planner import warm_up as warm_up_planner
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer, SpeechThread
 from feedback.scheduler import Cue, Scheduler, direction_words
@@ -877,6 +878,7 @@ class LiveLoop:
         # a camera or model that cannot start is a clear error now, not a retry loop
         self._segmenter = self.open_segmenter()
         _warm_up(self._segmenter)  # the first frames are not the slow ones
+        warm_up_planner()  # nor is the planner's first call (numpy's own imports on first use)
         cam = self.open_camera()
         cam.open()
         self._camera = cam

@@ -17,6 +17,7 @@ Pure functions plus a small temporal filter; no I/O. Steps:
 
 `depth_hazards` is step 4 from depth alone, against an earlier frame's ground plane: the live
 loop runs it on every new frame, so close obstacles and drop-offs do not wait for the model.
+`warm_up` plans a made-up frame before a walk, so its first real frame is not the slow one.
 """
 
 from __future__ import annotations
@@ -270,6 +271,27 @@ def depth_hazards(
     hcell = _cell_heights(hgt, cell, inside & (np.abs(hgt) < 0.5), n_f, n_x)
     hcell[occ] = np.nan  # an obstacle's foot is no step
     return _hazards(cfg, occ, np.zeros((n_f, n_x), bool), hcell, n_x)
+
+
+def warm_up(K: Intrinsics | None = None, cfg: PlannerConfig | None = None) -> Scene:
+    """Plan one made-up frame (flat ground 1.4 m below a camera pitched 20 deg down; a 160x120
+    camera with a 70x55 deg field unless `K`) and check its depth alone, before a walk starts.
+    The first call of `plan` in a process costs 20-60 ms more than the others (numpy loads
+    `numpy.ma`, `linalg` and `random` on first use, holding the GIL), and in the live loop that
+    landed on the walk's first frame and its first cue."""
+    K = K or Intrinsics.from_fov(160, 120, 70.0, 55.0)
+    pitch = math.radians(20.0)
+    g = np.array([0.0, math.cos(pitch), math.sin(pitch)])  # down, in the camera frame
+    ry = K.rays()[1]
+    along = ry * g[1] + g[2]
+    with np.errstate(divide="ignore"):
+        depth = np.where(along > 0.05, 1.4 / along, np.nan).astype(np.float32)
+    trav = np.isfinite(depth)
+    none = np.zeros_like(trav)
+    scene = plan(depth, K, trav, none, none, none, g, cfg)
+    if scene.plane is not None:
+        depth_hazards(depth, K, scene.plane, g, cfg)
+    return scene
 
 
 def _standing_level(plane: Plane, ground: np.ndarray, up: np.ndarray | None) -> Plane:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from devices.frame import Intrinsics
-from feedback.planner import PlannerConfig, Scene, Tracker, depth_hazards, plan
+from feedback.planner import PlannerConfig, Scene, Tracker, depth_hazards, plan, warm_up
 
 K = Intrinsics.from_fov(160, 120, 70.0, 55.0)
 HEIGHT, PITCH = 1.5, math.radians(20)
@@ -170,3 +170,14 @@ def test_depth_alone_against_an_earlier_plane_finds_the_wall_and_the_drop() -> N
     assert d[0].height_m == pytest.approx(-0.15, abs=0.02)
     # without gravity the earlier plane's own orientation is used
     assert [h.kind for h in depth_hazards(wall, K, plane)] == ["obstacle"]
+
+
+def test_warm_up_plans_its_made_up_frame_as_open_ground() -> None:
+    # the warm-up frame must be a real plan (plane found, depth-only check run), or it warms
+    # nothing up: flat ground 1.4 m below, straight ahead, no hazards
+    for k in (None, Intrinsics(320, 240, 167.7, 223.3, 159.5, 119.5)):  # the sample walk's camera
+        s = warm_up(k)
+        assert s.ok and s.plane is not None and not s.no_safe_path
+        assert abs(-s.plane.d - 1.4) < 0.02
+        assert s.best_bearing_deg == pytest.approx(0.0, abs=5.0)
+        assert s.hazards == []
