@@ -85,7 +85,10 @@ STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much lo
 BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 3.0)  # reopen / reload waits, the last one repeating
 DEPTH_PLANE_MAX_AGE_S = 1.0  # depth-only checks use a full frame's ground plane this recent
 READ_STUCK_S = 2.0  # a camera read blocked this long is abandoned and the camera reopened
+OPEN_STUCK_S = 20.0  # likewise a camera (re)open; SDKs take up to a few seconds to open
 MODEL_STUCK_S = 3.0  # a model call running this long (and 10x its median) is abandoned
+LOAD_STUCK_S = 20.0  # likewise a model (re)load and its warm-up
+MAX_ABANDONED = 3  # abandoned calls still blocked, per stage, before no more are abandoned
 
 
 class SegmenterLike(Protocol):
@@ -256,12 +259,15 @@ class LiveLoop:
         self._t_session = 0.0
         self._camera: Camera | None = None
         self._cap_gen = 0  # the current capture thread's generation (older ones were abandoned)
-        self._reading: tuple[int, float, Camera] | None = None  # (gen, since, camera) in read()
+        # (gen, since, camera, "read()" or "open()") while the capture thread is in that call
+        self._reading: tuple[int, float, Camera, str] | None = None
         self._capture_threads: list[threading.Thread] = []
         self._seg_gen = 0  # the same for the segment thread
-        self._segmenting: tuple[int, float] | None = None  # (gen, since) in segment()
+        # (gen, since, "segment()" or "load") while the segment thread is in that call
+        self._segmenting: tuple[int, float, str] | None = None
         self._model_s: collections.deque[float] = collections.deque(maxlen=32)  # recent calls
         self._segment_threads: list[threading.Thread] = []
+        self._abandon_held: set[str] = set()  # stages at MAX_ABANDONED blocked calls (logged)
         self._segmenter: SegmenterLike | None = None
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
@@ -294,12 +300,22 @@ class LiveLoop:
             if cam is None:
                 try:
                     cam = self.open_camera()
-                    cam.open()
+                    self._reading = (gen, time.perf_counter(), cam, "open()")
+                    try:
+                        cam.open()
+                    finally:
+                        if gen == self._cap_gen:
+                            self._reading = None
+                    if gen != self._cap_gen:  # abandoned while it opened: another took over
+                        _close_quietly(cam)
+                        return
                     if attempt:
                         self.event("info", "camera", f"reopened after {attempt} attempt(s)")
                         self.counts["camera_reopens"] += 1
                     attempt = 0
                 except Exception as exc:  # any SDK error: try again later
+                    if gen != self._cap_gen:
+                        return
                     cam = None
                     wait = BACKOFF_S[min(attempt, len(BACKOFF_S) - 1)]
                     attempt += 1
@@ -308,7 +324,7 @@ class LiveLoop:
                     self.stop_event.wait(wait)
                     continue
             try:
-                self._reading = (gen, time.perf_counter(), cam)
+                self._reading = (gen, time.perf_counter(), cam, "read()")
                 try:
                     frame = cam.read()
                 finally:
@@ -359,39 +375,64 @@ class LiveLoop:
         self._put_end(self.seg_q)
 
     def _unstick_camera(self, now: float) -> None:
-        """The watchdog's part for a camera whose read() never returns (a hung SDK call: the
-        backends' own timeouts did not fire): after READ_STUCK_S that capture thread is
-        abandoned, the camera closed from the side (which unblocks some SDKs), and a new
-        capture thread reopens it with backoff. Announced as `camera lost` already."""
+        """The watchdog's part for a camera whose read() or open() never returns (a hung SDK
+        call: the backends' own timeouts did not fire): after READ_STUCK_S (OPEN_STUCK_S)
+        that capture thread is abandoned, the camera closed from the side (which unblocks some
+        SDKs), and a new capture thread reopens it with backoff. Announced as `camera lost`
+        already."""
         reading = self._reading
         if reading is None or self.stop_event.is_set():
             return
-        gen, since, cam = reading
-        if gen != self._cap_gen or now - since < READ_STUCK_S:
+        gen, since, cam, call = reading
+        limit = READ_STUCK_S if call == "read()" else OPEN_STUCK_S
+        if gen != self._cap_gen or now - since < limit:
+            return
+        if not self._may_abandon("camera", self._capture_threads):
             return
         self._cap_gen += 1
         self._reading = None
-        self._camera_down = self._abandon("camera", "read()", now - since, "reopening")
+        self._camera_down = self._abandon("camera", call, now - since, "reopening")
         threading.Thread(target=_close_quietly, args=(cam,), daemon=True).start()
         self._start_capture(self._cap_gen)
 
     def _unstick_model(self, now: float) -> None:
         """The watchdog's part for a model call that never returns (a hung accelerator or
-        runtime): once it has run MODEL_STUCK_S and ten times its recent median, that segment
-        thread is abandoned and a new one loads the model again (with backoff). Announced as
-        `vision stopped` already."""
+        runtime): once it has run MODEL_STUCK_S and ten times its recent median (a load and
+        warm-up: LOAD_STUCK_S), that segment thread is abandoned and a new one loads the model
+        again (with backoff). Announced as `vision stopped` already."""
         running = self._segmenting
         if running is None or self.stop_event.is_set():
             return
-        gen, since = running
-        if gen != self._seg_gen or now - since < MODEL_STUCK_S:
+        gen, since, call = running
+        limit = MODEL_STUCK_S if call == "segment()" else LOAD_STUCK_S
+        if gen != self._seg_gen or now - since < limit:
             return
-        if now - since < 10.0 * statistics.median(self._model_s or [0.0]):
+        if call == "segment()" and now - since < 10.0 * statistics.median(self._model_s or [0.0]):
             return  # a slow model, not a stuck one
+        if not self._may_abandon("model", self._segment_threads):
+            return
         self._seg_gen += 1
         self._segmenting = None
-        self._model_down = self._abandon("model", "segment()", now - since, "reloading")
+        self._model_down = self._abandon("model", call, now - since, "reloading")
         self._start_segment(self._seg_gen)
+
+    def _may_abandon(self, source: str, threads: list[threading.Thread]) -> bool:
+        """At most MAX_ABANDONED of a stage's abandoned calls may still be blocked: a device
+        that hangs every call must not cost a thread every few seconds of a long walk. When
+        one returns, recovery goes on; until then the stage stays down (and announced)."""
+        blocked = sum(th.is_alive() for th in threads[:-1])  # the last one is the current one
+        if blocked < MAX_ABANDONED:
+            self._abandon_held.discard(source)
+            return True
+        if source not in self._abandon_held:
+            self._abandon_held.add(source)
+            self.event(
+                "error",
+                source,
+                f"{blocked} abandoned calls are still blocked; no more recovery attempts "
+                "until one returns (restart assist if this persists)",
+            )
+        return False
 
     def _abandon(self, source: str, call: str, blocked_s: float, then: str) -> str:
         """Count and log an abandoned call; returns why the stage is down."""
@@ -442,12 +483,21 @@ class LiveLoop:
             job.seg0 = now
             if segmenter is None and now >= reload_at:
                 try:
-                    segmenter = self.open_segmenter()
-                    _warm_up(segmenter)
+                    self._segmenting = (gen, now, "load")
+                    try:
+                        segmenter = self.open_segmenter()
+                        _warm_up(segmenter)
+                    finally:
+                        if gen == self._seg_gen:
+                            self._segmenting = None
+                    if gen != self._seg_gen:
+                        return  # abandoned while it loaded: a new thread took over
                     if reloads:
                         self.event("info", "model", "reloaded")
                     self._model_down = None
                 except Exception as exc:
+                    if gen != self._seg_gen:
+                        return
                     wait = BACKOFF_S[min(reloads, len(BACKOFF_S) - 1)]
                     reloads += 1
                     reload_at = now + wait
@@ -458,7 +508,7 @@ class LiveLoop:
             else:
                 try:
                     t0 = time.perf_counter()
-                    self._segmenting = (gen, t0)
+                    self._segmenting = (gen, t0, "segment()")
                     try:
                         job.seg = segmenter.segment(job.frame)
                     finally:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,8 @@ class LiveFake(Camera):
         a, b = s.get("disconnect", (1e9, 1e9))
         if a <= now < b:
             raise CameraError("fake: no device (unplugged)")
+        if now >= s.get("open_hang", 1e9) and self.nth == 2:
+            s["release"].wait(30.0)  # a wedged USB device: this open never returns
 
     def read(self) -> Frame:
         s = self.s
@@ -61,7 +64,7 @@ class LiveFake(Camera):
         a, b = s.get("stall", (1e9, 1e9))
         if a <= now < b:
             time.sleep(b - now)  # read blocks, as a stalled USB camera does
-        if now >= s.get("hang", 1e9) and self.nth == 1:
+        if now >= s.get("hang", 1e9) and (self.nth == 1 or s.get("hang_all")):
             s["release"].wait(30.0)  # a hung SDK call: this camera object never returns
         if k in s.get("corrupt", ()):
             raise FrameError("fake: truncated frame buffer")
@@ -94,6 +97,8 @@ class TruthSegmenter:
         self.labels = load_label_set("assist")
         shared["loads"] = shared.get("loads", 0) + 1
         self.nth = shared["loads"]
+        if self.nth == 2 and shared.get("load_hang"):
+            shared["release"].wait(30.0)  # the accelerator still hung: loading never returns
 
     def warm_up(self) -> None:
         self.s["warm_ups"] = self.s.get("warm_ups", 0) + 1
@@ -143,8 +148,14 @@ def run_with_faults(
         haptics_reopen=haptics_reopen,
     )
     loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
+    # a loop that never recovers would wait for its frames for good: end it, let asserts fail
+    deadline = threading.Timer(seconds + 15.0, loop.stop)
+    deadline.start()
     shared["t0"] = time.perf_counter()
-    res = loop.run()
+    try:
+        res = loop.run()
+    finally:
+        deadline.cancel()
     # session time is wall time since the loop started: put fault times on that clock
     shift = shared["t0"] - loop._t_start
     cues = [json.loads(line) for line in (opts.out / "cues.jsonl").read_text().splitlines()]
@@ -234,8 +245,6 @@ def test_a_lost_audio_device_is_announced_and_reopened(tmp_path: Path) -> None:
         time.sleep(1.0)
         shared_sd["at"] = time.perf_counter()
         sd.streams[0].unplug(finish=True)
-
-    import threading
 
     threading.Thread(target=unplug_later, daemon=True).start()
     summary, cues, _ = run_with_faults(tmp_path, seconds=3.0, sd=sd)
@@ -416,8 +425,6 @@ def test_every_frame_gets_a_depth_only_check_even_those_a_slow_model_skips(tmp_p
 def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
     tmp_path: Path,
 ) -> None:
-    import threading
-
     release = threading.Event()
     try:
         summary, cues, shared = run_with_faults(tmp_path, seconds=4.0, hang=1.0, release=release)
@@ -437,8 +444,6 @@ def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
 def test_a_model_call_that_never_returns_is_abandoned_and_the_model_reloaded(
     tmp_path: Path,
 ) -> None:
-    import threading
-
     release = threading.Event()
     try:
         summary, cues, shared = run_with_faults(
@@ -454,3 +459,78 @@ def test_a_model_call_that_never_returns_is_abandoned_and_the_model_reloaded(
     assert shared["warm_ups"] == 2  # each model warmed up before its first frame
     assert summary["frames_processed"] >= 55
     assert "abandoning it, reloading" in (tmp_path / "run" / "events.jsonl").read_text()
+
+
+def test_a_camera_open_that_never_returns_is_abandoned_too(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import app.live
+
+    monkeypatch.setattr(app.live, "OPEN_STUCK_S", 1.0)  # 20 s in use: SDKs open slowly
+    release = threading.Event()
+    try:  # unplugged at 1 s; the first reopen hangs; the next one works
+        summary, cues, shared = run_with_faults(
+            tmp_path, seconds=4.0, disconnect=(1.0, 1.1), open_hang=1.0, release=release
+        )
+    finally:
+        release.set()
+    lost = _first(cues, "lost", 0.9)
+    assert "camera" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
+    back = _first(cues, "info", lost["fault_s"])
+    assert back["text"] == "perception back" and back["fault_s"] - 1.0 < 1.0 + 1.5
+    assert summary["faults"]["camera_stuck"] == 1 and shared["opens"] == 3
+    assert "open() blocked for" in (tmp_path / "run" / "events.jsonl").read_text()
+
+
+def test_a_model_load_that_never_returns_is_abandoned_too(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import app.live
+
+    monkeypatch.setattr(app.live, "MODEL_STUCK_S", 1.0)
+    monkeypatch.setattr(app.live, "LOAD_STUCK_S", 1.0)  # 20 s in use
+    release = threading.Event()
+    try:  # the model hangs at 1 s, and so does its first reload; the second one works
+        summary, cues, shared = run_with_faults(
+            tmp_path, seconds=4.5, model_hang=1.0, load_hang=True, release=release
+        )
+    finally:
+        release.set()
+    lost = _first(cues, "lost", 0.9)
+    assert "vision" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
+    back = _first(cues, "info", lost["fault_s"])
+    assert back["text"] == "perception back" and back["fault_s"] - 1.0 < 2.0 + 1.5
+    assert summary["faults"]["model_stuck"] == 2 and shared["loads"] == 3
+    events = (tmp_path / "run" / "events.jsonl").read_text()
+    assert "segment() blocked for" in events and "load blocked for" in events
+
+
+def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(
+    tmp_path: Path, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    import app.live
+
+    monkeypatch.setattr(app.live, "READ_STUCK_S", 0.2)
+    release = threading.Event()
+    seen: list[int] = []
+
+    def count_threads() -> None:
+        seen.append(sum(t.name == "capture" and t.is_alive() for t in threading.enumerate()))
+
+    # every camera object's read hangs from 0.5 s until the device comes back at 2.5 s
+    timers = [threading.Timer(2.3, count_threads), threading.Timer(2.5, release.set)]
+    for t in timers:
+        t.start()
+    try:
+        summary, cues, shared = run_with_faults(
+            tmp_path, seconds=4.0, hang=0.5, hang_all=True, release=release
+        )
+    finally:
+        release.set()
+        for t in timers:
+            t.cancel()
+    # 1.8 s at 0.2 s each would have been 9 abandoned reads: it held off after 3
+    assert summary["faults"]["camera_stuck"] == app.live.MAX_ABANDONED
+    assert shared["opens"] == app.live.MAX_ABANDONED + 1
+    assert seen and seen[0] <= app.live.MAX_ABANDONED + 1
+    lost = _first(cues, "lost", 0.4)
+    assert "camera" in lost["text"]
+    back = _first(cues, "info", lost["fault_s"])  # the held read returned: back, at once
+    assert back["text"] == "perception back" and back["fault_s"] >= 2.4
+    assert "no more recovery attempts" in (tmp_path / "run" / "events.jsonl").read_text()
