@@ -422,20 +422,33 @@ def test_every_frame_gets_a_depth_only_check_even_those_a_slow_model_skips(tmp_p
     assert summary["depth_only"]["cues"] >= 1 and "dropoff" in [c["kind"] for c in cues]
 
 
+def run_hung(
+    tmp_path: Path, seconds: float, **faults: Any
+) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
+    """run_with_faults where a call hangs until `release` is set (always set at the end)."""
+    release = faults.setdefault("release", threading.Event())
+    try:
+        return run_with_faults(tmp_path, seconds=seconds, **faults)
+    finally:
+        release.set()
+
+
+def _lost_then_back(cues: list[dict[str, Any]], says: str, at: float = 1.0) -> float:
+    """A `lost` cue naming `says` within 500 ms of the fault at `at` s, then `perception
+    back`; returns how long after the fault it was back."""
+    lost = _first(cues, "lost", at - 0.1)
+    assert says in lost["text"] and lost["fault_s"] - at <= 0.5
+    back = _first(cues, "info", lost["fault_s"])
+    assert back["text"] == "perception back"
+    return float(back["fault_s"] - at)
+
+
 def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
     tmp_path: Path,
 ) -> None:
-    release = threading.Event()
-    try:
-        summary, cues, shared = run_with_faults(tmp_path, seconds=4.0, hang=1.0, release=release)
-    finally:
-        release.set()
-    lost = _first(cues, "lost", 0.9)
-    assert "camera" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5  # said within 500 ms
-    back = _first(cues, "info", lost["fault_s"])
-    assert back["text"] == "perception back"
+    summary, cues, shared = run_hung(tmp_path, 4.0, hang=1.0)
+    assert _lost_then_back(cues, "camera") < 2.0 + 1.0  # abandoned after 2 s, reopened at once
     assert summary["faults"]["camera_stuck"] == 1 and shared["opens"] == 2  # a fresh camera
-    assert back["fault_s"] - 1.0 < 2.0 + 1.0  # abandoned after 2 s, reopened at once
     assert summary["frames_processed"] >= 55
     events = (tmp_path / "run" / "events.jsonl").read_text()
     assert "blocked for" in events and "abandoning it" in events
@@ -444,66 +457,45 @@ def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
 def test_a_model_call_that_never_returns_is_abandoned_and_the_model_reloaded(
     tmp_path: Path,
 ) -> None:
-    release = threading.Event()
-    try:
-        summary, cues, shared = run_with_faults(
-            tmp_path, seconds=4.0, model_hang=1.0, release=release
-        )
-    finally:
-        release.set()
-    lost = _first(cues, "lost", 0.9)
-    assert "vision" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
-    back = _first(cues, "info", lost["fault_s"])
-    assert back["text"] == "perception back" and back["fault_s"] - 1.0 < 3.0 + 1.5
+    summary, cues, shared = run_hung(tmp_path, 4.0, model_hang=1.0)
+    assert _lost_then_back(cues, "vision") < 3.0 + 1.5
     assert summary["faults"]["model_stuck"] == 1 and shared["loads"] == 2
     assert shared["warm_ups"] == 2  # each model warmed up before its first frame
     assert summary["frames_processed"] >= 55
     assert "abandoning it, reloading" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
-def test_a_camera_open_that_never_returns_is_abandoned_too(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_a_camera_open_that_never_returns_is_abandoned_too(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import app.live
 
     monkeypatch.setattr(app.live, "OPEN_STUCK_S", 1.0)  # 20 s in use: SDKs open slowly
-    release = threading.Event()
-    try:  # unplugged at 1 s; the first reopen hangs; the next one works
-        summary, cues, shared = run_with_faults(
-            tmp_path, seconds=4.0, disconnect=(1.0, 1.1), open_hang=1.0, release=release
-        )
-    finally:
-        release.set()
-    lost = _first(cues, "lost", 0.9)
-    assert "camera" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
-    back = _first(cues, "info", lost["fault_s"])
-    assert back["text"] == "perception back" and back["fault_s"] - 1.0 < 1.0 + 1.5
+    # unplugged at 1 s; the first reopen hangs; the next one works
+    summary, cues, shared = run_hung(tmp_path, 4.0, disconnect=(1.0, 1.1), open_hang=1.0)
+    assert _lost_then_back(cues, "camera") < 1.0 + 1.5
     assert summary["faults"]["camera_stuck"] == 1 and shared["opens"] == 3
     assert "open() blocked for" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
-def test_a_model_load_that_never_returns_is_abandoned_too(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_a_model_load_that_never_returns_is_abandoned_too(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import app.live
 
     monkeypatch.setattr(app.live, "MODEL_STUCK_S", 1.0)
     monkeypatch.setattr(app.live, "LOAD_STUCK_S", 1.0)  # 20 s in use
-    release = threading.Event()
-    try:  # the model hangs at 1 s, and so does its first reload; the second one works
-        summary, cues, shared = run_with_faults(
-            tmp_path, seconds=4.5, model_hang=1.0, load_hang=True, release=release
-        )
-    finally:
-        release.set()
-    lost = _first(cues, "lost", 0.9)
-    assert "vision" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
-    back = _first(cues, "info", lost["fault_s"])
-    assert back["text"] == "perception back" and back["fault_s"] - 1.0 < 2.0 + 1.5
+    # the model hangs at 1 s, and so does its first reload; the second one works
+    summary, cues, shared = run_hung(tmp_path, 4.5, model_hang=1.0, load_hang=True)
+    assert _lost_then_back(cues, "vision") < 2.0 + 1.5
     assert summary["faults"]["model_stuck"] == 2 and shared["loads"] == 3
     events = (tmp_path / "run" / "events.jsonl").read_text()
     assert "segment() blocked for" in events and "load blocked for" in events
 
 
 def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(
-    tmp_path: Path, monkeypatch
-) -> None:  # type: ignore[no-untyped-def]
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import app.live
 
     monkeypatch.setattr(app.live, "READ_STUCK_S", 0.2)
@@ -518,19 +510,13 @@ def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(
     for t in timers:
         t.start()
     try:
-        summary, cues, shared = run_with_faults(
-            tmp_path, seconds=4.0, hang=0.5, hang_all=True, release=release
-        )
+        summary, cues, shared = run_hung(tmp_path, 4.0, hang=0.5, hang_all=True, release=release)
     finally:
-        release.set()
         for t in timers:
             t.cancel()
     # 1.8 s at 0.2 s each would have been 9 abandoned reads: it held off after 3
     assert summary["faults"]["camera_stuck"] == app.live.MAX_ABANDONED
     assert shared["opens"] == app.live.MAX_ABANDONED + 1
     assert seen and seen[0] <= app.live.MAX_ABANDONED + 1
-    lost = _first(cues, "lost", 0.4)
-    assert "camera" in lost["text"]
-    back = _first(cues, "info", lost["fault_s"])  # the held read returned: back, at once
-    assert back["text"] == "perception back" and back["fault_s"] >= 2.4
+    assert _lost_then_back(cues, "camera", at=0.5) >= 1.9  # back when the held read returned
     assert "no more recovery attempts" in (tmp_path / "run" / "events.jsonl").read_text()
