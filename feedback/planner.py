@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import statistics
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -85,8 +86,13 @@ class Scene:
     no_safe_path: bool = False
 
     def nearest(self, kind: str) -> Hazard | None:
-        found = [h for h in self.hazards if h.kind == kind]
-        return min(found, key=lambda h: h.distance_m) if found else None
+        return nearest_hazard(self.hazards, kind)
+
+
+def nearest_hazard(hazards: list[Hazard], kind: str) -> Hazard | None:
+    """The closest hazard of `kind`, if any."""
+    found = [h for h in hazards if h.kind == kind]
+    return min(found, key=lambda h: h.distance_m) if found else None
 
 
 def ground_frame(plane: Plane) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -314,9 +320,8 @@ def _standing_level(plane: Plane, ground: np.ndarray, up: np.ndarray | None) -> 
     return Plane(n, d, plane.inliers)
 
 
-def _cell_polar(
-    cfg: PlannerConfig, rows: np.ndarray, cols: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def _cell_polar(cfg: PlannerConfig, rows: Any, cols: Any) -> tuple[Any, Any]:
+    """Distance (m) and bearing (deg) of grid cells (arrays or single indices) from the feet."""
     xm = (cols + 0.5) * cfg.cell_m - cfg.max_range_m
     fm = (rows + 0.5) * cfg.cell_m
     return np.hypot(xm, fm), np.degrees(np.arctan2(xm, fm))
@@ -369,16 +374,8 @@ def _hazards(
         step = float(diffs[int(np.argmax(np.abs(diffs)))])
         if abs(step) < cfg.step_m:
             continue
-        xm = (col + band.start + 0.5) * cfg.cell_m - cfg.max_range_m  # as _cell_polar, one cell
-        fm = (edge + 0.5) * cfg.cell_m
-        out.append(
-            Hazard(
-                "dropoff" if step < 0 else "step",
-                math.hypot(xm, fm),
-                math.degrees(math.atan2(xm, fm)),
-                step,
-            )
-        )
+        d, b = _cell_polar(cfg, edge, int(col) + band.start)
+        out.append(Hazard("dropoff" if step < 0 else "step", float(d), float(b), step))
     # obstacles and curbs: the nearest cell; steps: robust over the corridor columns that saw
     # one (median distance and height), so a column that only caught a curb face does not speak
     # for the whole step

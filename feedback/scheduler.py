@@ -14,11 +14,12 @@ one `lost` cue; regaining it an `info` cue.
 from __future__ import annotations
 
 import enum
+import functools
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
-from feedback.planner import Hazard, Scene
+from feedback.planner import Hazard, Scene, nearest_hazard
 from feedback.profile import FeedbackProfile
 
 KINDS = ("direction", "curb", "dropoff", "obstacle", "stop", "lost", "info")
@@ -212,21 +213,22 @@ class Scheduler:
         out: list[Cue] = []
         if self.state in (State.LOST, State.STARTING):
             return out
-
-        def nearest(kind: str) -> Hazard | None:
-            found = [h for h in hazards if h.kind == kind]
-            return min(found, key=lambda h: h.distance_m) if found else None
-
-        ob = nearest("obstacle")
+        ob = nearest_hazard(hazards, "obstacle")
         if ob is not None and ob.distance_m < self.p.stop_m:
-            if self._armed["stop"]:
-                self._emit(out, t_s, frame, "stop", ob.bearing_deg, ob.distance_m, "stop")
-                self._armed["stop"] = False
-            self.state = State.STOPPED
+            self._stop(out, t_s, frame, ob)
             return out
+        nearest = functools.partial(nearest_hazard, hazards)
         if self.state is not State.STOPPED and self._warn(out, t_s, frame, nearest, rearm=False):
             self.state = State.WARNING
         return out
+
+    def _stop(self, out: list[Cue], t_s: float, frame: int, ob: Hazard | None) -> None:
+        """`stop` (once until the way is clear again), for an obstacle or no safe path."""
+        if self._armed["stop"]:
+            bearing, dist = (ob.bearing_deg, ob.distance_m) if ob is not None else (None, None)
+            self._emit(out, t_s, frame, "stop", bearing, dist, "stop")
+            self._armed["stop"] = False
+        self.state = State.STOPPED
 
     def update(
         self,
@@ -257,18 +259,12 @@ class Scheduler:
                 out, t_s, frame, "info", None, None, "perception back", priority=PRIORITY["lost"]
             )
         self._last_scene_t = t_s
-        warned = False
         ob = scene.nearest("obstacle")
         if (ob is not None and ob.distance_m < p.stop_m) or scene.no_safe_path:
-            if self._armed["stop"]:
-                dist = ob.distance_m if ob is not None else None
-                self._emit(out, t_s, frame, "stop", ob.bearing_deg if ob else None, dist, "stop")
-                self._armed["stop"] = False
-            self.state = State.STOPPED
+            self._stop(out, t_s, frame, ob)
             return out
         self._armed["stop"] = True
-        warned = self._warn(out, t_s, frame, scene.nearest)
-        if warned:
+        if self._warn(out, t_s, frame, scene.nearest):
             self.state = State.WARNING
             return out
         self.state = State.GUIDING
