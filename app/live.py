@@ -21,12 +21,13 @@ Threads joined by bounded queues:
   (earcons, sonification and haptics at once; speech on its own thread) and is the watchdog:
   it wakes at least every 50 ms, and when no usable scene has come for 300 ms (camera stalled or
   disconnected, model stalled or failing, depth missing) it says so with a `lost` cue naming
-  the cause, then `perception back` when scenes return; a camera read blocked for 2 s is
-  abandoned and the camera reopened from a new capture thread, and a model call blocked for
-  3 s (and ten times its median) likewise, the model loaded again in a new segment thread. A
-  lost audio device is announced the same way (on haptics and in the log) and reopened with
-  backoff. A live haptic device
-  (`RunOptions.haptics`, `--haptics`) gets each pulse at its time from its own thread; one that
+  the cause, then `perception back` when scenes return. A camera read blocked for 2 s (an
+  open for 20 s) is abandoned and the camera reopened from a new capture thread; a model call
+  blocked for 3 s and ten times its median (a load for 20 s) likewise, the model loaded again
+  in a new segment thread; at most 3 abandoned calls per stage may still be blocked. A lost
+  audio device is announced the same way (on haptics and in the log) and reopened with
+  backoff. A live haptic device (`RunOptions.haptics`, `--haptics`) gets each pulse at its
+  time from its own thread; one that
   fails is announced (`vibration lost`; a profile without sound or speech then speaks and
   sounds until it is back), reopened with backoff (`vibration back`), and the pulses still go
   to `haptics.jsonl`.
@@ -50,7 +51,7 @@ import sys
 import threading
 import time
 from array import array
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -258,15 +259,15 @@ class LiveLoop:
         self.duration_s = 0.0
         self._t_session = 0.0
         self._camera: Camera | None = None
-        self._cap_gen = 0  # the current capture thread's generation (older ones were abandoned)
-        # (gen, since, camera, "read()" or "open()") while the capture thread is in that call
-        self._reading: tuple[int, float, Camera, str] | None = None
-        self._capture_threads: list[threading.Thread] = []
-        self._seg_gen = 0  # the same for the segment thread
-        # (gen, since, "segment()" or "load") while the segment thread is in that call
-        self._segmenting: tuple[int, float, str] | None = None
+        # per stage ("camera": the capture thread, "model": the segment thread): the current
+        # thread's generation (older ones were abandoned), every thread started, and the call
+        # the current one is in, as (gen, since, call, camera) while `_watched`
+        self._gen = {"camera": 0, "model": 0}
+        self._threads: dict[str, list[threading.Thread]] = {"camera": [], "model": []}
+        self._calls: dict[str, tuple[int, float, str, Camera | None] | None] = dict.fromkeys(
+            self._gen
+        )
         self._model_s: collections.deque[float] = collections.deque(maxlen=32)  # recent calls
-        self._segment_threads: list[threading.Thread] = []
         self._abandon_held: set[str] = set()  # stages at MAX_ABANDONED blocked calls (logged)
         self._segmenter: SegmenterLike | None = None
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
@@ -296,17 +297,13 @@ class LiveLoop:
         cam, self._camera = self._camera, None
         attempt = 0
         t0_ns: int | None = None
-        while not self.stop_event.is_set() and gen == self._cap_gen:
+        while not self.stop_event.is_set() and gen == self._gen["camera"]:
             if cam is None:
                 try:
                     cam = self.open_camera()
-                    self._reading = (gen, time.perf_counter(), cam, "open()")
-                    try:
+                    with self._watched("camera", gen, "open()", cam):
                         cam.open()
-                    finally:
-                        if gen == self._cap_gen:
-                            self._reading = None
-                    if gen != self._cap_gen:  # abandoned while it opened: another took over
+                    if gen != self._gen["camera"]:  # abandoned while it opened: another took over
                         _close_quietly(cam)
                         return
                     if attempt:
@@ -314,7 +311,7 @@ class LiveLoop:
                         self.counts["camera_reopens"] += 1
                     attempt = 0
                 except Exception as exc:  # any SDK error: try again later
-                    if gen != self._cap_gen:
+                    if gen != self._gen["camera"]:
                         return
                     cam = None
                     wait = BACKOFF_S[min(attempt, len(BACKOFF_S) - 1)]
@@ -324,13 +321,9 @@ class LiveLoop:
                     self.stop_event.wait(wait)
                     continue
             try:
-                self._reading = (gen, time.perf_counter(), cam, "read()")
-                try:
+                with self._watched("camera", gen, "read()", cam):
                     frame = cam.read()
-                finally:
-                    if gen == self._cap_gen:
-                        self._reading = None
-                if gen != self._cap_gen:  # abandoned while blocked: a new thread has taken over
+                if gen != self._gen["camera"]:  # abandoned while blocked: another took over
                     _close_quietly(cam)
                     return
             except EndOfStream:
@@ -340,7 +333,7 @@ class LiveLoop:
                 self.event("warning", "camera", f"corrupt frame skipped ({exc})")
                 continue
             except Exception as exc:  # disconnected, timed out, SDK failure: reopen
-                if gen != self._cap_gen:
+                if gen != self._gen["camera"]:
                     return
                 self.counts["camera_errors"] += 1
                 self._camera_down = f"{type(exc).__name__}: {exc}"
@@ -368,58 +361,62 @@ class LiveLoop:
                 self.seg_q.put(job)
                 self.depth_q.put(job)  # its depth is checked at once, whatever the model's pace
                 self.fb_q.wake()
-        if gen != self._cap_gen:
+        if gen != self._gen["camera"]:
             return  # abandoned: the thread that took over ends the stream
         if cam is not None:
             _close_quietly(cam)
         self._put_end(self.seg_q)
 
-    def _unstick_camera(self, now: float) -> None:
-        """The watchdog's part for a camera whose read() or open() never returns (a hung SDK
-        call: the backends' own timeouts did not fire): after READ_STUCK_S (OPEN_STUCK_S)
-        that capture thread is abandoned, the camera closed from the side (which unblocks some
-        SDKs), and a new capture thread reopens it with backoff. Announced as `camera lost`
-        already."""
-        reading = self._reading
-        if reading is None or self.stop_event.is_set():
-            return
-        gen, since, cam, call = reading
-        limit = READ_STUCK_S if call == "read()" else OPEN_STUCK_S
-        if gen != self._cap_gen or now - since < limit:
-            return
-        if not self._may_abandon("camera", self._capture_threads):
-            return
-        self._cap_gen += 1
-        self._reading = None
-        self._camera_down = self._abandon("camera", call, now - since, "reopening")
-        threading.Thread(target=_close_quietly, args=(cam,), daemon=True).start()
-        self._start_capture(self._cap_gen)
+    @contextlib.contextmanager
+    def _watched(
+        self, stage: str, gen: int, call: str, cam: Camera | None = None
+    ) -> Iterator[None]:
+        """The body is `stage`'s call `call`: the watchdog may abandon it (`_unstick`)."""
+        self._calls[stage] = (gen, time.perf_counter(), call, cam)
+        try:
+            yield
+        finally:
+            if gen == self._gen[stage]:
+                self._calls[stage] = None
 
-    def _unstick_model(self, now: float) -> None:
-        """The watchdog's part for a model call that never returns (a hung accelerator or
-        runtime): once it has run MODEL_STUCK_S and ten times its recent median (a load and
-        warm-up: LOAD_STUCK_S), that segment thread is abandoned and a new one loads the model
-        again (with backoff). Announced as `vision stopped` already."""
-        running = self._segmenting
+    def _unstick(self, stage: str, now: float) -> None:
+        """The watchdog's part for a call that never returns (a hung SDK call the backends'
+        own timeouts missed, a hung accelerator or runtime): a camera read() after
+        READ_STUCK_S, an open() after OPEN_STUCK_S, a model call after MODEL_STUCK_S and ten
+        times its recent median, a model load and warm-up after LOAD_STUCK_S. That thread is
+        abandoned (a camera is also closed from the side, which unblocks some SDKs) and a new
+        one opens the camera (loads the model) again, with backoff. Announced as `camera
+        lost` / `vision stopped` already."""
+        running = self._calls[stage]
         if running is None or self.stop_event.is_set():
             return
-        gen, since, call = running
-        limit = MODEL_STUCK_S if call == "segment()" else LOAD_STUCK_S
-        if gen != self._seg_gen or now - since < limit:
+        gen, since, call, cam = running
+        limit = {
+            "read()": READ_STUCK_S,
+            "open()": OPEN_STUCK_S,
+            "segment()": MODEL_STUCK_S,
+            "load": LOAD_STUCK_S,
+        }[call]
+        if gen != self._gen[stage] or now - since < limit:
             return
         if call == "segment()" and now - since < 10.0 * statistics.median(self._model_s or [0.0]):
             return  # a slow model, not a stuck one
-        if not self._may_abandon("model", self._segment_threads):
+        if not self._may_abandon(stage):
             return
-        self._seg_gen += 1
-        self._segmenting = None
-        self._model_down = self._abandon("model", call, now - since, "reloading")
-        self._start_segment(self._seg_gen)
+        self._gen[stage] += 1
+        self._calls[stage] = None
+        if stage == "camera":
+            self._camera_down = self._abandon(stage, call, now - since, "reopening")
+            threading.Thread(target=_close_quietly, args=(cam,), daemon=True).start()
+        else:
+            self._model_down = self._abandon(stage, call, now - since, "reloading")
+        self._start(stage)
 
-    def _may_abandon(self, source: str, threads: list[threading.Thread]) -> bool:
+    def _may_abandon(self, source: str) -> bool:
         """At most MAX_ABANDONED of a stage's abandoned calls may still be blocked: a device
         that hangs every call must not cost a thread every few seconds of a long walk. When
         one returns, recovery goes on; until then the stage stays down (and announced)."""
+        threads = self._threads[source]
         blocked = sum(th.is_alive() for th in threads[:-1])  # the last one is the current one
         if blocked < MAX_ABANDONED:
             self._abandon_held.discard(source)
@@ -441,17 +438,15 @@ class LiveLoop:
         self.event("error", source, f"{why}; abandoning it, {then}")
         return why
 
-    def _start_capture(self, gen: int) -> None:
-        self._start_stage("capture", lambda: self._capture(gen), self._capture_threads)
-
-    def _start_segment(self, gen: int) -> None:
-        self._start_stage("segment", lambda: self._segment(gen), self._segment_threads)
-
-    def _start_stage(
-        self, name: str, body: Callable[[], None], into: list[threading.Thread]
-    ) -> None:
+    def _start(self, stage: str) -> None:
+        """A thread of the stage's current generation: capture ("camera") or segment ("model")."""
+        gen = self._gen[stage]
+        if stage == "camera":
+            body, name = (lambda: self._capture(gen)), "capture"
+        else:
+            body, name = (lambda: self._segment(gen)), "segment"
         th = threading.Thread(target=self._guard(body, name), name=name, daemon=True)
-        into.append(th)
+        self._threads[stage].append(th)
         th.start()
 
     def _put_end(self, q: DropQueue[Job]) -> None:
@@ -467,7 +462,7 @@ class LiveLoop:
         failures = 0
         reload_at = 0.0
         reloads = 0
-        while gen == self._seg_gen:
+        while gen == self._gen["model"]:
             job = self.seg_q.get(TICK_S)
             if job is None:
                 if self.stop_event.is_set():
@@ -483,20 +478,16 @@ class LiveLoop:
             job.seg0 = now
             if segmenter is None and now >= reload_at:
                 try:
-                    self._segmenting = (gen, now, "load")
-                    try:
+                    with self._watched("model", gen, "load"):
                         segmenter = self.open_segmenter()
                         _warm_up(segmenter)
-                    finally:
-                        if gen == self._seg_gen:
-                            self._segmenting = None
-                    if gen != self._seg_gen:
+                    if gen != self._gen["model"]:
                         return  # abandoned while it loaded: a new thread took over
                     if reloads:
                         self.event("info", "model", "reloaded")
                     self._model_down = None
                 except Exception as exc:
-                    if gen != self._seg_gen:
+                    if gen != self._gen["model"]:
                         return
                     wait = BACKOFF_S[min(reloads, len(BACKOFF_S) - 1)]
                     reloads += 1
@@ -508,19 +499,15 @@ class LiveLoop:
             else:
                 try:
                     t0 = time.perf_counter()
-                    self._segmenting = (gen, t0, "segment()")
-                    try:
+                    with self._watched("model", gen, "segment()"):
                         job.seg = segmenter.segment(job.frame)
-                    finally:
-                        if gen == self._seg_gen:
-                            self._segmenting = None
-                    if gen != self._seg_gen:
+                    if gen != self._gen["model"]:
                         return  # abandoned while it ran: a new thread with a new model took over
                     self._model_s.append(time.perf_counter() - t0)
                     failures = 0
                     self._model_down = None
                 except Exception as exc:  # never let one frame take the loop down
-                    if gen != self._seg_gen:
+                    if gen != self._gen["model"]:
                         return
                     failures += 1
                     self.counts["model_errors"] += 1
@@ -556,6 +543,20 @@ class LiveLoop:
             cap = self._cap_of.get(cue.frame)
         if cap is not None and cue.kind != "lost" and id(cue) not in self._tick_cues:
             self.glass_to_cue.append((now - cap) * 1000.0)
+
+    def _note_capture(self, index: int, cap: float) -> None:
+        """Frame `index`'s capture stamp, for its cues' glass-to-cue; the latest 512 kept (the
+        depth-only checks note frames the model skips, so more can come than are planned)."""
+        with self._lock:
+            self._cap_of[index] = cap
+            while len(self._cap_of) > 512:  # insertion order: the oldest first
+                del self._cap_of[next(iter(self._cap_of))]
+
+    def _feedback_error(self, what: str, exc: Exception) -> None:
+        """A bug or a malformed frame in the feedback stage: counted, the first three logged."""
+        self.counts["feedback_errors"] += 1
+        if self.counts["feedback_errors"] <= 3:
+            self.event("error", "feedback", f"{what}{type(exc).__name__}: {exc}")
 
     def _session_now(self) -> float:
         return time.perf_counter() - self._t_start if not self.o.fast else self._t_session
@@ -615,10 +616,7 @@ class LiveLoop:
                         t = max(job.t_s, self._t_session) if o.fast else job.t_s
                         self._t_session = t
                         last_index = f.index
-                        with self._lock:
-                            self._cap_of[f.index] = job.cap
-                            if len(self._cap_of) > 512:  # keep the recent ones (insertion order)
-                                del self._cap_of[next(iter(self._cap_of))]
+                        self._note_capture(f.index, job.cap)
                         fb0 = time.perf_counter()
                         why = job.error and "vision stopped, stop and wait"
                         if job.seg is not None:
@@ -667,17 +665,15 @@ class LiveLoop:
                         if o.frames is not None and self.counts["processed"] >= o.frames:
                             self.stop_event.set()
                     except Exception as exc:  # a bug or a malformed frame: log it, go on
-                        self.counts["feedback_errors"] += 1
-                        if self.counts["feedback_errors"] <= 3:
-                            self.event("error", "feedback", f"{type(exc).__name__}: {exc}")
+                        self._feedback_error("", exc)
                 # a new frame's depth alone, against the last full frame's ground plane: close
                 # obstacles and drop-offs are cued before (or without) the model's result
                 dj = self.depth_q.get(0.0)
                 if dj is not None and last_plane is not None:
                     self._depth_check(dj, last_plane, last_index, now, sched, renderer, cues_file)
                 # the watchdog: nothing usable for STALL_S says so, naming the cause
-                self._unstick_camera(now)
-                self._unstick_model(now)
+                self._unstick("camera", now)
+                self._unstick("model", now)
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
                     stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
@@ -809,16 +805,13 @@ class LiveLoop:
         try:
             hazards = depth_hazards(f.depth, f.intrinsics, plane, f.imu.gravity if f.imu else None)
             self.counts["depth_checks"] += 1
-            with self._lock:
-                self._cap_of[f.index] = job.cap
+            self._note_capture(f.index, job.cap)
             for c in sched.update_hazards(job.t_s, f.index, hazards):
                 self.counts["depth_cues"] += 1
                 self._render(renderer, c, self._session_now(), cues_file)
             self.stages.add("depth_check", time.perf_counter() - job.cap)
         except Exception as exc:  # a malformed frame: log it, go on
-            self.counts["feedback_errors"] += 1
-            if self.counts["feedback_errors"] <= 3:
-                self.event("error", "feedback", f"depth check: {type(exc).__name__}: {exc}")
+            self._feedback_error("depth check: ", exc)
 
     def _sound_fallback(
         self, renderer: CueRenderer, sounds: Tee, live: LiveOutput | None
@@ -943,8 +936,8 @@ class LiveLoop:
         self._t_start = time.perf_counter()
         cpu0 = time.process_time()
         outputs = threading.Thread(target=self._guard(self._outputs), name="outputs", daemon=True)
-        self._start_capture(0)
-        self._start_segment(0)
+        self._start("camera")
+        self._start("model")
         outputs.start()
         try:
             self._guard(self._feedback)()
@@ -953,7 +946,7 @@ class LiveLoop:
         finally:
             self.stop_event.set()
             outputs.join(10.0)
-            for ths in (self._capture_threads, self._segment_threads):
+            for ths in self._threads.values():
                 for th in ths:  # an abandoned one may stay blocked: no waiting for it
                     th.join(10.0 if th is ths[-1] else 0.1)
         self.cpu_s["process"] = time.process_time() - cpu0

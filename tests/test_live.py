@@ -520,3 +520,15 @@ def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(
     assert seen and seen[0] <= app.live.MAX_ABANDONED + 1
     assert _lost_then_back(cues, "camera", at=0.5) >= 1.9  # back when the held read returned
     assert "no more recovery attempts" in (tmp_path / "run" / "events.jsonl").read_text()
+
+
+def test_capture_stamps_stay_bounded_when_depth_checks_outrun_the_model(tmp_path: Path) -> None:
+    # a slow model plans 6 of 15 frames, the depth-only checks note all 15: the stamps kept for
+    # glass-to-cue must not grow with the walk (they did, by the frames the model skipped)
+    opts = RunOptions(out=tmp_path, profile=load_feedback_profile("default"))
+    loop = LiveLoop(lambda: LiveFake({}), lambda: TruthSegmenter({}), opts)
+    for k in range(2000):
+        loop._note_capture(k, float(k))
+        if k % 5 == 0:
+            loop._note_capture(k, float(k))  # the full plan of a frame already checked
+    assert len(loop._cap_of) == 512 and min(loop._cap_of) == 2000 - 512
