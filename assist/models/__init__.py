@@ -1,4 +1,4 @@
-"""Segmentation models (torch): the ERF-PSPNet family and the paper's baselines.
+"""Segmentation models (torch): the ERF-PSPNet family, the paper's baselines and ESPNetv2.
 
 `create_model(name, num_classes)` is the one way to build one; a typo lists the valid names.
 """
@@ -12,6 +12,7 @@ from torch import nn
 
 from assist.models.enet import ENet
 from assist.models.erfpspnet import ERFPSPNet
+from assist.models.espnetv2 import ESPNetv2
 from assist.models.linknet import LinkNet
 
 
@@ -33,6 +34,12 @@ REGISTRY: dict[str, ModelSpec] = {
     ),
     "enet": ModelSpec(ENet, "ENet baseline (Paszke et al. 2016)"),
     "linknet": ModelSpec(LinkNet, "LinkNet baseline, ResNet-18 style encoder, no pretraining"),
+    "espnetv2-s2": ModelSpec(
+        lambda n: ESPNetv2(n, 2.0), "ESPNetv2, width scale 2.0 (Cityscapes weights in shared/)"
+    ),
+    "espnetv2-s1": ModelSpec(
+        lambda n: ESPNetv2(n, 1.0), "ESPNetv2, width scale 1.0 (Cityscapes weights in shared/)"
+    ),
 }
 
 
