@@ -341,6 +341,51 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_teach(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from assist.data.datasets import open_source
+    from assist.teach import teach
+    from assist.train import load_config, prepare_synthetic
+    from devices.labels import load_label_set
+
+    cfg = load_config(args.config)
+    labels = load_label_set(cfg.label_set)
+    if cfg.synthetic is not None:
+        prepare_synthetic(cfg.synthetic, progress=not args.quiet)
+    datasets = [open_source(s, labels) for s in cfg.train]
+    out = Path(args.out or (cfg.distill.cache if cfg.distill else ""))
+    if not str(out) or str(out) == ".":
+        raise ConfigError(f"{args.config}: no distill.cache in the recipe; give --out DIR")
+    with tempfile.TemporaryDirectory() as tmp:
+        teacher = Path(args.teacher)
+        if teacher.suffix == ".pt":
+            from assist.export import export_onnx, load_checkpoint
+
+            ck = load_checkpoint(teacher)
+            if args.size:
+                ck.meta.width, ck.meta.height = args.size
+            teacher = export_onnx(ck.model, ck.meta, Path(tmp) / "teacher.onnx")
+        info = teach(
+            cfg.train,
+            datasets,
+            labels,
+            teacher,
+            out,
+            stride=args.stride,
+            temperature=args.temperature,
+            confident=args.confident,
+            threads=args.threads,
+            progress=not args.quiet,
+        )
+    n = sum(s["images"] for s in info["sources"])
+    print(
+        f"wrote soft labels of {n} images ({info['teacher_model']} at "
+        f"{info['teacher_input'][0]}x{info['teacher_input'][1]}, 1/{args.stride} resolution) to {out}"
+    )
+    return 0
+
+
 def _model_methods(paths: list[str], threads: int | None) -> list[Method]:
     """Evaluation methods for ONNX files or checkpoints (exported to a temporary ONNX)."""
     import tempfile
@@ -755,6 +800,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_train)
 
     p = sub.add_parser(
+        "teach",
+        help="label a recipe's training images with a teacher model (soft labels, cached)",
+        description="Run a teacher over every training image of a recipe and cache its soft "
+        "labels for distillation (the recipe's `distill:` block). Resumes an interrupted run.",
+    )
+    p.add_argument("--config", required=True, help="training recipe YAML whose images to label")
+    p.add_argument("--teacher", required=True, help="teacher: ONNX model or checkpoint (.pt)")
+    p.add_argument("--out", help="cache folder [the recipe's distill.cache]")
+    p.add_argument(
+        "--size", type=_size, help="teacher input WIDTHxHEIGHT for a checkpoint [its own]"
+    )
+    p.add_argument(
+        "--stride",
+        type=int,
+        default=4,
+        choices=(1, 2, 4, 8),
+        help="store at 1/STRIDE resolution [4]",
+    )
+    p.add_argument("--temperature", type=float, default=1.0, help="softmax temperature [1]")
+    p.add_argument(
+        "--confident",
+        type=float,
+        default=0.8,
+        help="teacher probability that fills pixels without ground truth [0.8]",
+    )
+    p.add_argument("--threads", type=int, help="onnxruntime threads [all cores]")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_teach)
+
+    p = sub.add_parser(
         "eval",
         help="evaluate models and depth baselines; --suite paper runs the cross-camera study",
     )
@@ -876,7 +951,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="models suite: backends [all]",
     )
     p.add_argument(
-        "--threads", type=int, help="models suite: threads for torch and onnxruntime [all cores]"
+        "--threads",
+        type=int,
+        help="models and feedback suites: threads for torch and onnxruntime [all cores]",
     )
     p.add_argument(
         "--frames",
@@ -885,7 +962,15 @@ def build_parser() -> argparse.ArgumentParser:
         "live: frames of the memory run [10000]",
     )
     p.add_argument("--walk", help="live suite: the walk to replay [the bundled sample walk]")
-    p.add_argument("--model", help="live suite: ONNX model [config/models/default.onnx]")
+    p.add_argument(
+        "--model", help="live and feedback suites: ONNX model [config/models/default.onnx]"
+    )
+    p.add_argument(
+        "--masks",
+        choices=("truth", "model"),
+        default="truth",
+        help="feedback suite: masks from the walks' ground truth or from --model's output [truth]",
+    )
     p.add_argument(
         "--reps", type=int, default=3, help="live suite: alternating model/pipeline runs [3]"
     )
@@ -906,11 +991,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     fn: Callable[[argparse.Namespace], int] = args.fn
     errors = USER_ERRORS
-    if args.command in ("run", "export", "segment", "bench", "train", "eval"):
+    if args.command in ("run", "export", "segment", "bench", "train", "eval", "teach"):
         from assist.data.datasets import DatasetError
         from assist.runtime import ModelError
 
         errors = (*USER_ERRORS, ModelError, DatasetError)
+    if args.command in ("train", "teach"):
+        from assist.models.pretrained import PretrainedError
+        from assist.teach import TeacherError
+
+        errors = (*errors, PretrainedError, TeacherError)
     try:
         return fn(args)
     except errors as exc:

@@ -26,13 +26,14 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset, DistributedSampler, SequentialSampler
 from tqdm import tqdm
 
-from assist.data.augment import AugmentConfig, augment
+from assist.data.augment import AugmentConfig, augment_soft
 from assist.data.datasets import Mixture, SourceConfig, open_source
 from assist.eval.metrics import confusion, iou, mean_defined
 from assist.export import load_checkpoint, save_checkpoint
 from assist.models import create_model
 from assist.models.erfpspnet import ERFPSPNet
 from assist.runtime import ModelMeta
+from assist.teach import TeacherCache, merge_labels
 from devices.labels import LabelSet, load_label_set
 from devices.schema import load_yaml, spec
 
@@ -79,6 +80,24 @@ class SyntheticConfig:
 
 
 @dataclass(kw_only=True)
+class InitConfig:
+    # Published weights to start from: a plain state dict (e.g. the Cityscapes ESPNetv2 files in
+    # ../shared/weights/; relative paths: from the working directory). Every tensor is loaded
+    # strictly but the classifier, mapped onto the label set (assist.models.pretrained).
+    weights: str = spec()
+
+
+@dataclass(kw_only=True)
+class DistillConfig:
+    # Teacher cache written by `assist teach` (soft labels per training image).
+    cache: str = spec()
+    # Weight of the soft-label term (KL to the teacher at temperature T) beside the main loss.
+    weight: float = spec(default=1.0, range=(0.0, 100.0))
+    # Softmax temperature of the student in the KL term (the teacher's is baked into the cache).
+    temperature: float = spec(default=1.0, range=(0.1, 20.0))
+
+
+@dataclass(kw_only=True)
 class TrainConfig:
     # Model name (assist models).
     model: str = spec()
@@ -91,6 +110,18 @@ class TrainConfig:
     # width x height first, so the deployed view is the largest scale the model saw.
     crop_width: int | None = spec(default=None, range=(16, 4096))
     crop_height: int | None = spec(default=None, range=(16, 4096))
+    # Size images are homogenised to before rescaling and cropping, relative to the export size:
+    # above 1 the crops also see scales larger than the deployed view (multi-scale training at
+    # the deployed size).
+    base_scale: float = spec(default=1.0, range=(0.25, 4.0))
+    # Start from published weights instead of a random initialisation.
+    init: InitConfig | None = spec(default=None)
+    # Soft labels of a teacher beside the ground truth (knowledge distillation).
+    distill: DistillConfig | None = spec(default=None)
+    # fp32, or bf16 autocast for the forward pass (the loss and the optimiser stay fp32).
+    precision: str = spec(default="fp32", choices=("fp32", "bf16"))
+    # Channels-last memory format for the model and its inputs.
+    channels_last: bool = spec(default=False)
     batch_size: int = spec(default=8, range=(1, 4096))
     # Samples drawn (with the source weights) per epoch.
     samples_per_epoch: int = spec(default=512, range=(1, 10**7))
@@ -131,11 +162,17 @@ def focal_loss(
     )
 
 
-class TrainSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
-    """Augmented, normalised samples of a Mixture; randomness from (seed, epoch, index)."""
+class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
+    """Augmented, normalised samples of a Mixture; randomness from (seed, epoch, index).
 
-    def __init__(self, mix: Mixture, cfg: TrainConfig, ignore: int) -> None:
-        self.mix, self.cfg, self.ignore = mix, cfg, ignore
+    With a teacher cache each sample also carries the teacher's soft labels (float32 KxHxW,
+    all zero where the teacher saw nothing), and ground truth stays where it exists: pixels the
+    ground truth leaves unlabelled take the teacher's class where it is confident."""
+
+    def __init__(
+        self, mix: Mixture, cfg: TrainConfig, ignore: int, teacher: TeacherCache | None = None
+    ) -> None:
+        self.mix, self.cfg, self.ignore, self.teacher = mix, cfg, ignore, teacher
         self.epoch = 0
         self.mean = np.asarray(MEAN, np.float32) * 255
         self.std = np.asarray(STD, np.float32) * 255
@@ -143,15 +180,43 @@ class TrainSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
     def __len__(self) -> int:
         return len(self.mix)
 
-    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, ...]:
         rgb, lab = self.mix.load(i)
+        soft = None if self.teacher is None else self.teacher.load(*self.mix.index[i])
         rng = np.random.default_rng([self.cfg.seed, self.epoch, i])
         c = self.cfg
         crop = (c.crop_width or c.width, c.crop_height or c.height)
-        base = (c.width, c.height) if c.crop_width else None
-        rgb, lab = augment(rgb, lab, crop, c.augment, rng, self.ignore, base=base)
+        base = (
+            (round(c.width * c.base_scale), round(c.height * c.base_scale))
+            if c.crop_width or c.base_scale != 1.0
+            else None
+        )
+        rgb, lab, soft = augment_soft(rgb, lab, crop, c.augment, rng, self.ignore, base, soft)
         x = (rgb.astype(np.float32) - self.mean) / self.std
-        return torch.from_numpy(x.transpose(2, 0, 1).copy()), torch.from_numpy(lab.astype(np.int64))
+        xt = torch.from_numpy(x.transpose(2, 0, 1).copy())
+        if soft is None:
+            return xt, torch.from_numpy(lab.astype(np.int64))
+        assert self.teacher is not None
+        lab = merge_labels(lab, soft, self.ignore, self.teacher.confident)
+        return (
+            xt,
+            torch.from_numpy(lab.astype(np.int64)),
+            torch.from_numpy(soft.transpose(2, 0, 1).astype(np.float32) / 255.0),
+        )
+
+
+def distill_loss(logits: torch.Tensor, soft: torch.Tensor, temperature: float) -> torch.Tensor:
+    """Cross-entropy of the student (softmax at `temperature`) against the teacher's soft labels
+    (NxKxhxw, at any resolution: the student's logits are resized to it), averaged over pixels
+    the teacher saw (soft labels summing to more than 0.5), scaled by T^2 (Hinton et al.)."""
+    if logits.shape[-2:] != soft.shape[-2:]:
+        logits = F.interpolate(logits, size=soft.shape[-2:], mode="bilinear", align_corners=False)
+    seen = soft.sum(1) > 0.5
+    if not bool(seen.any()):
+        return logits.sum() * 0.0
+    logp = F.log_softmax(logits / temperature, dim=1)
+    per_pixel = -(soft * logp).sum(1)
+    return per_pixel[seen].mean() * temperature**2
 
 
 def prepare_synthetic(cfg: SyntheticConfig, progress: bool) -> list[Path]:
@@ -270,7 +335,12 @@ def train(
     train_sets = [open_source(s, labels) for s in cfg.train]
     val_sets = [open_source(s, labels) for s in cfg.val]
     mix = Mixture(train_sets, [s.weight for s in cfg.train], cfg.samples_per_epoch, cfg.seed)
-    data = TrainSet(mix, cfg, labels.ignore_index)
+    teacher = (
+        TeacherCache.open(Path(cfg.distill.cache), cfg.train, train_sets, labels)
+        if cfg.distill is not None
+        else None
+    )
+    data = TrainSet(mix, cfg, labels.ignore_index, teacher)
     sampler = (
         DistributedSampler(data, num_replicas=world, rank=rank, shuffle=True, seed=cfg.seed)
         if world > 1
@@ -280,6 +350,20 @@ def train(
         data, batch_size=cfg.batch_size, sampler=sampler, num_workers=cfg.workers, drop_last=True
     )
     model = create_model(cfg.model, n)
+    if cfg.init is not None and not (resume and (out / "last.pt").exists()):
+        from assist.models.pretrained import load_pretrained
+
+        fresh = load_pretrained(model, cfg.init.weights, labels)
+        if main and progress:
+            print(
+                f"started from {cfg.init.weights}"
+                + (f"; fresh classifier rows: {', '.join(fresh)}" if fresh else ""),
+                flush=True,
+            )
+    if cfg.channels_last:  # what Module.to(memory_format=...) does, for the 4-d weights
+        for param in model.parameters():
+            if param.dim() == 4:
+                param.data = param.data.contiguous(memory_format=torch.channels_last)
     meta = ModelMeta(
         model=cfg.model, label_set=labels, width=cfg.width, height=cfg.height, mean=MEAN, std=STD
     )
@@ -341,8 +425,13 @@ def train(
                 leave=False,
             )
             ddp.train()
-            for x, y in bar:
-                logits = ddp(x)
+            for batch in bar:
+                x, y = batch[0], batch[1]
+                if cfg.channels_last:
+                    x = x.contiguous(memory_format=torch.channels_last)
+                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.precision == "bf16"):
+                    logits = ddp(x)
+                logits = logits.float()
                 if logits.shape[-2:] != y.shape[-2:]:  # encoder stage: labels at 1/8 resolution
                     y = F.interpolate(y[:, None].float(), size=logits.shape[-2:], mode="nearest")[
                         :, 0
@@ -352,6 +441,10 @@ def train(
                 else:
                     loss = F.cross_entropy(
                         logits, y, weight=weight, ignore_index=labels.ignore_index
+                    )
+                if cfg.distill is not None and len(batch) == 3 and stage.name == "full":
+                    loss = loss + cfg.distill.weight * distill_loss(
+                        logits, batch[2], cfg.distill.temperature
                     )
                 optim.zero_grad(set_to_none=True)
                 loss.backward()

@@ -9,6 +9,7 @@ Labels follow the geometry with nearest-neighbour sampling.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -55,20 +56,45 @@ def augment(
     640x480 base for 320x240 crops); rescaling is relative to it, so the test-time view (the
     whole image at `base`) is the largest scale seen in training.
     """
+    out_rgb, out_labels, _ = augment_soft(rgb, labels, size, cfg, rng, ignore_index, base)
+    return out_rgb, out_labels
+
+
+def augment_soft(
+    rgb: np.ndarray,
+    labels: np.ndarray,
+    size: tuple[int, int],
+    cfg: AugmentConfig,
+    rng: np.random.Generator,
+    ignore_index: int = 255,
+    base: tuple[int, int] | None = None,
+    soft: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """`augment`, with teacher soft labels (`soft`: uint8 hxwxK probabilities x 255, any
+    resolution) following the same geometry bilinearly; pixels rotated in from outside the
+    image are all zero there (no teacher)."""
     w, h = size
     bw, bh = base if base is not None else (2 * w, 2 * h)
+    if soft is not None:
+        lab_size = labels.shape[::-1]
+        soft = per_channels(lambda a: cv2.resize(a, lab_size, interpolation=cv2.INTER_LINEAR), soft)
     if cfg.flip and rng.random() < 0.5:
         rgb, labels = rgb[:, ::-1], labels[:, ::-1]
+        soft = None if soft is None else soft[:, ::-1]
     if cfg.scale:  # rescale relative to the base, then a random crop (translation)
         sh, sw = rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0)
         nw, nh = max(w, round(bw * sw)), max(h, round(bh * sh))
-        rgb = cv2.resize(np.ascontiguousarray(rgb), (nw, nh), interpolation=cv2.INTER_AREA)
-        labels = cv2.resize(np.ascontiguousarray(labels), (nw, nh), interpolation=cv2.INTER_NEAREST)
         x0, y0 = int(rng.integers(0, nw - w + 1)), int(rng.integers(0, nh - h + 1))
-        rgb, labels = rgb[y0 : y0 + h, x0 : x0 + w], labels[y0 : y0 + h, x0 : x0 + w]
+        window = (slice(y0, y0 + h), slice(x0, x0 + w))
     else:  # without it, no translation either: the whole view at the crop size
-        rgb = cv2.resize(np.ascontiguousarray(rgb), (w, h), interpolation=cv2.INTER_AREA)
-        labels = cv2.resize(np.ascontiguousarray(labels), (w, h), interpolation=cv2.INTER_NEAREST)
+        nw, nh = w, h
+        window = (slice(0, h), slice(0, w))
+    rgb = cv2.resize(np.ascontiguousarray(rgb), (nw, nh), interpolation=cv2.INTER_AREA)[window]
+    labels = cv2.resize(np.ascontiguousarray(labels), (nw, nh), interpolation=cv2.INTER_NEAREST)[
+        window
+    ]
+    if soft is not None:
+        soft = per_channels(lambda a: cv2.resize(a, (nw, nh)), soft)[window]
     if cfg.rotate:
         angle = float(rng.uniform(-20.0, 20.0))
         m = cv2.getRotationMatrix2D(((w - 1) / 2, (h - 1) / 2), angle, 1.0)
@@ -82,6 +108,29 @@ def augment(
             flags=cv2.INTER_NEAREST,
             borderValue=ignore_index,
         )
+        if soft is not None:
+            soft = per_channels(
+                lambda a: cv2.warpAffine(a, m, (w, h), flags=cv2.INTER_LINEAR), soft
+            )
+    return (
+        _texture(rgb, cfg, rng),
+        np.ascontiguousarray(labels),
+        None if soft is None else np.ascontiguousarray(soft),
+    )
+
+
+def per_channels(fn: Callable[[np.ndarray], np.ndarray], arr: np.ndarray) -> np.ndarray:
+    """Apply an OpenCV image function to an HxWxK array of any K (several of its functions take
+    at most 4 channels), 4 channels at a time; the result keeps its channel axis."""
+    parts = []
+    for k in range(0, arr.shape[2], 4):
+        out = fn(np.ascontiguousarray(arr[..., k : k + 4]))
+        parts.append(out if out.ndim == 3 else out[..., None])
+    return np.concatenate(parts, axis=2)
+
+
+def _texture(rgb: np.ndarray, cfg: AugmentConfig, rng: np.random.Generator) -> np.ndarray:
+    """Brightness, contrast, saturation, hue and sharpness, as configured."""
     img = np.ascontiguousarray(rgb).astype(np.float32) / 255.0
     if cfg.color:
         img = img * rng.uniform(0.8, 1.2)  # brightness
@@ -95,5 +144,5 @@ def augment(
         img = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
     if cfg.sharpness:
         img = _sharpness(img, float(rng.uniform(0.9, 1.1)))
-    out = (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
-    return out, np.ascontiguousarray(labels)
+    out: np.ndarray = (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
+    return out
