@@ -110,10 +110,22 @@ def run_feedback_suite(args: argparse.Namespace) -> int:
 
     seeds = args.seeds or [11, 12, 13]
     frames = args.frames or 300
-    res = run(seeds, profile_names(), frames, (320, 240), args.profile)
+    segmenter = None
+    if args.masks == "model":
+        from app.segment import default_model
+        from assist.runtime import Segmenter
+
+        segmenter = Segmenter(args.model or default_model(), threads=args.threads)
+    res = run(seeds, profile_names(), frames, (320, 240), args.profile, segmenter=segmenter)
+    masks = (
+        "ground-truth masks"
+        if segmenter is None
+        else f"masks of {segmenter.path} ({segmenter.meta.model}, "
+        f"{res['model_ms_per_frame_median']:.1f} ms per frame median)"
+    )
     print(
         f"assist bench --suite feedback: {res['walks']} synthetic walks ({len(seeds)} seeds x every camera "
-        f"profile, {frames} frames each, 320x240), profile '{args.profile}', ground-truth masks"
+        f"profile, {frames} frames each, 320x240), profile '{args.profile}', {masks}"
     )
     frac = res["warned_fraction"]
     print(

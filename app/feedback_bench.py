@@ -11,7 +11,10 @@ distance) and the walker's route, so for each walk (seeds x camera profiles) it 
 - direction error: the planner's tracked bearing against the route's own direction 3 m ahead
   (the ground-truth free path), median over frames where the planner found ground;
 - time: planner + scheduler per frame (ms), from the masks and depth to the cues.
-Masks come from the ground-truth labels, so this measures the feedback stage alone.
+Masks come from the ground-truth labels, so this measures the feedback stage alone; with a
+segmenter (`--masks model`) they come from the model run on each frame's colour image instead,
+so the figures measure perception and feedback together (the time stays the planner and
+scheduler's; the model's own time per frame is reported beside it).
 """
 
 from __future__ import annotations
@@ -19,8 +22,8 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm import tqdm
@@ -30,6 +33,9 @@ from devices.synthetic.camera import SyntheticCamera
 from feedback.planner import Tracker, plan
 from feedback.profile import load_feedback_profile
 from feedback.scheduler import Scheduler
+
+if TYPE_CHECKING:
+    from assist.runtime import Segmenter
 
 WARN_KINDS = ("curb", "dropoff")
 
@@ -45,6 +51,7 @@ class WalkResult:
     direction_errors: list[float]
     ms: list[float]
     false_route_only: int = 0  # counted against the route's hazards alone
+    model_ms: list[float] = field(default_factory=list)  # segmentation per frame, model masks
 
 
 def _edge_there(
@@ -84,10 +91,31 @@ def _route_bearing(
     return -math.degrees(ang)  # positive = to the right, like the planner's bearings
 
 
+def _masks(
+    f: Any, segmenter: Segmenter | None
+) -> tuple[dict[str, np.ndarray], np.ndarray, float | None]:
+    """Role masks and the road mask of a frame: from its labels, or from the segmenter."""
+    if segmenter is None:
+        labels = load_label_set("assist")
+        assert f.labels is not None
+        role = {
+            r: np.isin(f.labels, labels.role_ids(r)) for r in ("traversable", "curb", "obstacle")
+        }
+        return role, f.labels == labels.id_of("road"), None
+    seg = segmenter.segment(f)
+    road_ids = [c.id for c in seg.labels.classes if c.name == "road"]
+    role = {"traversable": seg.traversable, "curb": seg.curb, "obstacle": seg.obstacle}
+    return role, np.isin(seg.classes, road_ids), seg.latency_ms
+
+
 def run_walk(
-    profile: str, seed: int, frames: int, size: tuple[int, int], feedback_profile: str
+    profile: str,
+    seed: int,
+    frames: int,
+    size: tuple[int, int],
+    feedback_profile: str,
+    segmenter: Segmenter | None = None,
 ) -> WalkResult:
-    labels = load_label_set("assist")
     fp = load_feedback_profile(feedback_profile)
     cam = SyntheticCamera(profile, seed=seed, frames=frames, width=size[0], height=size[1])
     sched, tracker = Scheduler(fp), Tracker()
@@ -95,6 +123,7 @@ def run_walk(
     edge_seen: list[bool] = []  # per curb/drop-off cue: a world height edge where it points
     errors: list[float] = []
     ms: list[float] = []
+    model_ms: list[float] = []
     s_first = s_last = 0.0
     with cam:
         assert cam.route is not None
@@ -103,12 +132,9 @@ def run_walk(
             s_m = float(f.meta["route_s_m"])  # type: ignore[arg-type]
             s_first = s_first if f.index else s_m
             s_last = s_m
-            assert f.labels is not None
-            role = {
-                r: np.isin(f.labels, labels.role_ids(r))
-                for r in ("traversable", "curb", "obstacle")
-            }
-            road = f.labels == labels.id_of("road")
+            role, road, seg_ms = _masks(f, segmenter)
+            if seg_ms is not None:
+                model_ms.append(seg_ms)
             t0 = time.perf_counter()  # from the masks (the runtime's output) to the cues
             scene = plan(
                 f.depth,
@@ -144,7 +170,9 @@ def run_walk(
     false_route = sum(off_route)
     false = sum(o and not e for o, e in zip(off_route, edge_seen, strict=True))
     minutes = frames / cam.fps / 60.0
-    return WalkResult(profile, seed, len(approach), warned, false, minutes, errors, ms, false_route)
+    return WalkResult(
+        profile, seed, len(approach), warned, false, minutes, errors, ms, false_route, model_ms
+    )
 
 
 def run(
@@ -154,17 +182,23 @@ def run(
     size: tuple[int, int],
     feedback_profile: str,
     progress: bool = True,
+    segmenter: Segmenter | None = None,
 ) -> dict[str, Any]:
+    """Every walk (seeds x camera profiles), masks from ground truth or from `segmenter`."""
     results = []
     cases = [(p, s) for s in seeds for p in profiles]
     for p, s in tqdm(cases, desc="feedback bench", unit="walk", disable=not progress):
-        results.append(run_walk(p, s, frames, size, feedback_profile))
+        results.append(run_walk(p, s, frames, size, feedback_profile, segmenter))
     approaches = sum(r.approaches for r in results)
     warned = sum(r.warned for r in results)
     minutes = sum(r.minutes for r in results)
     errors = [e for r in results for e in r.direction_errors]
     ms = [m for r in results for m in r.ms]
+    model_ms = [m for r in results for m in r.model_ms]
     return {
+        "masks": "ground truth" if segmenter is None else "model",
+        "model": None if segmenter is None else str(segmenter.path),
+        "model_ms_per_frame_median": statistics.median(model_ms) if model_ms else None,
         "walks": len(results),
         "frames_per_walk": frames,
         "size": list(size),
