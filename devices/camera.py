@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from devices.frame import Frame
+from devices.native import LIBUSB, NativeLibrary, ensure
 
 if TYPE_CHECKING:
     from devices.profiles import CameraProfile
@@ -43,6 +44,8 @@ class Sdk:
 
     module: str
     install: str
+    # A native library the module links that a wheel can supply (devices.native).
+    native: NativeLibrary | None = None
 
     def available(self) -> bool:
         try:
@@ -52,6 +55,8 @@ class Sdk:
 
     def require(self, backend: str) -> Any:
         """Import the SDK module or raise a CameraError naming the install step."""
+        if self.native is not None:
+            ensure(self.native)
         try:
             return importlib.import_module(self.module)
         except ImportError as exc:
@@ -62,7 +67,9 @@ class Sdk:
 
 #: The SDKs of the live cameras, by module name.
 SDKS: dict[str, Sdk] = {
-    "pyrealsense2": Sdk("pyrealsense2", "pip install 'assist[realsense]' (Debian: libusb-1.0-0)"),
+    "pyrealsense2": Sdk(
+        "pyrealsense2", "pip install 'assist[realsense]' (it brings libusb-package)", LIBUSB
+    ),
     "depthai": Sdk("depthai", "pip install 'assist[oak]'"),
     "pyzed.sl": Sdk(
         "pyzed.sl",

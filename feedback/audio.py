@@ -7,7 +7,8 @@ data set (the HRTF packages either download theirs at run time or break without 
 stay stable on every headphone. Sonification: a short path tone panned to the walkable bearing,
 repeating faster and higher as free distance shrinks; a beep for obstacles whose rate rises with
 proximity; distinct earcons for curbs (two notes up or down) and drop-offs (a falling sweep).
-Speech comes from pyttsx3 (espeak-ng) synthesised to a WAV and mixed in, so it never plays
+Speech comes from pyttsx3 (espeak-ng: the system library, else the one the espeakng-loader wheel
+bundles, see devices.native) synthesised to a WAV and mixed in, so it never plays
 through `aplay` and never overlaps itself. `Mixer.write_wav` renders everything offline;
 `WavStream` writes a WAV as a walk goes, in bounded memory; `feedback.output` plays live.
 """
@@ -68,11 +69,14 @@ def earcon(kind: str, step_m: float = 0.0) -> np.ndarray:
 
 @lru_cache(maxsize=256)
 def _speech_cached(text: str, rate_wpm: int, voice: str) -> np.ndarray:
+    from devices.native import ESPEAK_NG, ensure
+
+    source = ensure(ESPEAK_NG)  # the system's libespeak-ng, else the espeakng-loader wheel's
     try:
         import pyttsx3
     except ImportError:
         raise SpeechUnavailable(
-            "speech needs pyttsx3 and espeak-ng: pip install 'assist[audio]', apt install libespeak-ng1"
+            "speech needs pyttsx3 and espeak-ng: pip install 'assist[audio]'"
         ) from None
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "s.wav")
@@ -86,9 +90,8 @@ def _speech_cached(text: str, rate_wpm: int, voice: str) -> np.ndarray:
                 engine.runAndWait()
             data, sr = read_wav(path)
         except (RuntimeError, OSError, EOFError, wave.Error) as exc:
-            raise SpeechUnavailable(
-                f"speech synthesis failed ({exc}); is libespeak-ng1 installed?"
-            ) from None
+            hint = f"; {ESPEAK_NG.hint()}" if source == "missing" else ""
+            raise SpeechUnavailable(f"speech synthesis failed ({exc}){hint}") from None
     if data.ndim > 1:
         data = data.mean(axis=1)
     n = int(len(data) * RATE / sr)

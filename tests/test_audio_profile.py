@@ -8,12 +8,12 @@ from app.cli import main
 from feedback.audio import (
     RATE,
     Mixer,
-    SpeechUnavailable,
     earcon,
     read_wav,
     spatialise,
     speech,
     tone,
+    write_wav,
 )
 
 
@@ -38,12 +38,24 @@ def test_earcons_differ_and_the_mix_never_clips() -> None:
     assert mix.shape[1] == 2 and np.abs(mix).max() <= 0.99 + 1e-6
 
 
-def test_speech_is_synthesised_to_samples() -> None:
-    try:
-        s = speech("curb ahead", 170, "en")
-    except SpeechUnavailable as exc:
-        pytest.skip(str(exc))
-    assert len(s) > 0.3 * RATE and np.abs(s).max() > 0.05
+def test_speech_is_synthesised_to_samples(tmp_path: Path) -> None:
+    """Speech with no Debian package: the espeakng-loader wheel's library and voices serve
+    where the system has no libespeak-ng. Skips only when neither is there."""
+    from devices.native import ESPEAK_NG, ensure
+
+    source = ensure(ESPEAK_NG)
+    if source == "missing":
+        pytest.skip(f"no espeak-ng library here ({ESPEAK_NG.hint()})")
+    s = speech("curb ahead, step down", 170, "en")  # must not raise SpeechUnavailable
+    duration_s = len(s) / RATE
+    assert 0.6 < duration_s < 4.0, duration_s  # speech-length, not a click or a hang
+    rms = float(np.sqrt(np.mean(s.astype(np.float64) ** 2)))
+    assert rms > 0.01 and np.abs(s).max() > 0.1  # not digital silence
+    voiced = np.abs(s) > 0.05
+    assert 0.2 < voiced.mean() < 0.95  # syllables and gaps, not a constant tone
+    write_wav(str(tmp_path / "speech.wav"), np.stack([s, s], 1), RATE)
+    back, rate = read_wav(str(tmp_path / "speech.wav"))
+    assert rate == RATE and len(back) == len(s)
 
 
 def test_profile_try_writes_the_four_outputs(tmp_path: Path, small_walk: Path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -6,7 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-dai = pytest.importorskip("depthai", reason="depthai is not installed (pip install 'assist[oak]')")
+dai = pytest.importorskip(
+    "depthai",
+    reason="depthai cannot be imported (pip install 'assist[oak]')",
+    exc_type=ImportError,
+)
 
 from devices.camera import CameraError, create_camera  # noqa: E402
 from devices.oak import intrinsics_from_calibration  # noqa: E402

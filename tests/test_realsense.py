@@ -6,8 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from devices.native import LIBUSB, ensure
+
+# pyrealsense2 links libusb-1.0: the system's, else the libusb-package wheel's (devices.native).
+# Without either its import raises an ImportError that is not a ModuleNotFoundError.
+LIBUSB_SOURCE = ensure(LIBUSB)
 rs = pytest.importorskip(
-    "pyrealsense2", reason="pyrealsense2 is not installed (pip install 'assist[realsense]')"
+    "pyrealsense2",
+    reason=f"pyrealsense2 cannot be imported (pip install 'assist[realsense]'; libusb-1.0: {LIBUSB_SOURCE}, {LIBUSB.hint()})",
+    exc_type=ImportError,
 )
 
 from app.cli import main  # noqa: E402
