@@ -486,7 +486,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             report[f"{m.name} on {spec}"] = s
             line = f"{m.name} on {spec}: {s['frames']} images, tPA {s['tPA']}"
             if "mIoU" in s:
-                line += f", mIoU {s['mIoU']}, mPA {s['mPA']}"
+                line += f", traversable IoU {s['traversable_IoU']}, mIoU {s['mIoU']}, mPA {s['mPA']}"
                 line += ", IoU " + ", ".join(
                     f"{k} {v}" for k, v in s["iou"].items() if v is not None
                 )
@@ -612,10 +612,18 @@ def cmd_export(args: argparse.Namespace) -> int:
     seg = Segmenter(out)
     got = seg.logits(x)
     err = float(np.abs(got - ref).max())
-    ok = bool(np.all(np.abs(got - ref) <= 1e-5 + 1e-3 * np.abs(ref)))
+    # Pass: every pixel's class agrees and no logit is off by more than 0.01 % of the logits'
+    # range (float32 sums over a deep network differ near zero crossings, where an element-wise
+    # relative tolerance means nothing; an export bug is off by whole percent).
+    scale = max(1.0, float(np.abs(ref).max()))
+    agree = float((got.argmax(1) == ref.argmax(1)).mean())
+    outside = float((np.abs(got - ref) > 1e-5 + 1e-3 * np.abs(ref)).mean())
+    ok = agree == 1.0 and err <= 1e-4 * scale
     print(
         f"wrote {out}: {meta.model}, {meta.width}x{meta.height}, {len(meta.label_set.classes)} classes "
-        f"({meta.label_set.name}); onnxruntime vs torch max |diff| {err:.2e} ({'ok' if ok else 'OUT OF TOLERANCE'})"
+        f"({meta.label_set.name}); onnxruntime vs torch: max |diff| {err:.2e} ({err / scale:.1e} of the "
+        f"logit range), classes agree on {100 * agree:.2f} % of pixels, {100 * outside:.3f} % of logits "
+        f"outside rtol 1e-3 / atol 1e-5 ({'ok' if ok else 'OUT OF TOLERANCE'})"
     )
     if args.int8:
         import cv2

@@ -205,13 +205,26 @@ class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
         )
 
 
-def distill_loss(logits: torch.Tensor, soft: torch.Tensor, temperature: float) -> torch.Tensor:
+def distill_loss(
+    logits: torch.Tensor,
+    soft: torch.Tensor,
+    temperature: float,
+    target: torch.Tensor | None = None,
+    ignore: int = 255,
+) -> torch.Tensor:
     """Cross-entropy of the student (softmax at `temperature`) against the teacher's soft labels
     (NxKxhxw, at any resolution: the student's logits are resized to it), averaged over pixels
-    the teacher saw (soft labels summing to more than 0.5), scaled by T^2 (Hinton et al.)."""
+    the teacher saw (soft labels summing to more than 0.5), scaled by T^2 (Hinton et al.).
+
+    With `target` (NxHxW ground truth at the soft labels' size) the teacher is only heard where
+    it does not contradict the ground truth: pixels without ground truth, or whose ground-truth
+    class is the teacher's own top class. A teacher weaker than the labels somewhere (the
+    synthetic walks' curbs) then never pulls the student away from them."""
     if logits.shape[-2:] != soft.shape[-2:]:
         logits = F.interpolate(logits, size=soft.shape[-2:], mode="bilinear", align_corners=False)
     seen = soft.sum(1) > 0.5
+    if target is not None and target.shape[-2:] == soft.shape[-2:]:
+        seen &= (target == ignore) | (soft.argmax(1) == target)
     if not bool(seen.any()):
         return logits.sum() * 0.0
     logp = F.log_softmax(logits / temperature, dim=1)
@@ -444,7 +457,7 @@ def train(
                     )
                 if cfg.distill is not None and len(batch) == 3 and stage.name == "full":
                     loss = loss + cfg.distill.weight * distill_loss(
-                        logits, batch[2], cfg.distill.temperature
+                        logits, batch[2], cfg.distill.temperature, y, labels.ignore_index
                     )
                 optim.zero_grad(set_to_none=True)
                 loss.backward()

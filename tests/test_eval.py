@@ -179,3 +179,17 @@ def test_eval_command_runs_depth_baselines_on_a_walk(
     data = json.loads(out.read_text())
     assert all(0.0 <= v["tPA"] <= 1.0 for v in data.values())
     assert main(["eval", "--method", "ransac"]) == 2  # no --data: a one-line error
+
+
+def test_miou_is_over_labelled_classes_and_traversable_iou_merges() -> None:
+    from assist.eval.metrics import confusion, iou, mean_defined, merged_iou
+
+    label = np.array([[0, 0, 1, 5]])
+    pred = np.array([[0, 1, 1, 4]])  # class 4 is predicted but never labelled
+    conf = confusion(pred, label, 6, 255)
+    per = iou(conf)
+    labelled = [c for c in range(6) if conf[c].sum() > 0]
+    assert labelled == [0, 1, 5]
+    assert mean_defined(per, labelled) == pytest.approx((0.5 + 0.5 + 0.0) / 3)
+    assert merged_iou(conf, [0, 1]) == 1.0  # road/sidewalk confusion stays traversable
+    assert merged_iou(conf, [4]) == 0.0

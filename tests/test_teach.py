@@ -96,6 +96,21 @@ def test_distill_loss_is_cross_entropy_to_the_teacher() -> None:
     assert float(distill_loss(logits, torch.zeros_like(onehot), 2.0)) == 0.0
 
 
+def test_the_teacher_is_not_heard_against_the_ground_truth() -> None:
+    torch.manual_seed(0)
+    logits = torch.randn(1, K, 4, 4)
+    teacher = torch.zeros(1, 4, 4, dtype=torch.long)  # says road everywhere
+    soft = F.one_hot(teacher, K).permute(0, 3, 1, 2).float()
+    truth = torch.full((1, 4, 4), 255)
+    truth[0, 0] = 2  # the top row is labelled curb: the teacher contradicts it there
+    truth[0, 1] = 0  # the second row is labelled road: the teacher agrees
+    got = distill_loss(logits, soft, 1.0, truth, 255)
+    heard = torch.ones(1, 4, 4, dtype=torch.bool)
+    heard[0, 0] = False
+    want = F.cross_entropy(logits, teacher, reduction="none")[heard].mean()
+    torch.testing.assert_close(got, want)
+
+
 def test_soft_labels_follow_the_geometry() -> None:
     rng = np.random.default_rng(0)
     labels = np.repeat(np.repeat(rng.integers(0, K, (4, 6)), 24, 0), 24, 1).astype(np.uint8)

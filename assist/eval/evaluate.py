@@ -16,7 +16,14 @@ from typing import Any
 import numpy as np
 
 from assist.eval.depth import fill_depth, free_space, ransac_f
-from assist.eval.metrics import confusion, iou, mean_defined, merged_accuracy, pixel_accuracy
+from assist.eval.metrics import (
+    confusion,
+    iou,
+    mean_defined,
+    merged_accuracy,
+    merged_iou,
+    pixel_accuracy,
+)
 from assist.runtime import Segmenter
 from devices.frame import Intrinsics
 from devices.labels import LabelSet
@@ -108,6 +115,7 @@ class Result:
         L = self.labels
         per_iou, per_pa = iou(self.conf), pixel_accuracy(self.conf)
         ids = [L.id_of(n) for n in MPA_CLASSES if n in L.names]
+        labelled = [c for c in range(len(L.classes)) if self.conf[c].sum() > 0]
 
         def clean(v: float) -> float | None:
             return None if math.isnan(v) else round(float(v), 4)
@@ -124,11 +132,14 @@ class Result:
         if self.segments:
             out.update(
                 {
-                    "mIoU": clean(mean_defined(per_iou)),
+                    # over the classes the ground truth has (CamVid: its 11), as in training;
+                    # predicting a class the data set never labels costs the true class's IoU
+                    "mIoU": clean(mean_defined(per_iou, labelled)),
                     "mPA": clean(mean_defined(per_pa, ids)),
                     "iou": {L.names[c]: clean(v) for c, v in enumerate(per_iou)},
                     "pa": {L.names[c]: clean(v) for c, v in enumerate(per_pa)},
                     "tPA_merged": clean(merged_accuracy(self.conf, L.role_ids("traversable"))),
+                    "traversable_IoU": clean(merged_iou(self.conf, L.role_ids("traversable"))),
                 }
             )
         return out

@@ -45,6 +45,13 @@ def mean_defined(values: np.ndarray, ids: list[int] | None = None) -> float:
     return float(v.mean()) if v.size else float("nan")
 
 
+def merged_iou(conf: np.ndarray, group: list[int]) -> float:
+    """IoU of a merged class (e.g. traversable): a pixel is in it when its class is in `group`."""
+    tp = conf[np.ix_(group, group)].sum()
+    union = conf[group].sum() + conf[:, group].sum() - tp
+    return float(tp / union) if union else float("nan")
+
+
 def merged_accuracy(conf: np.ndarray, group: list[int]) -> float:
     """PA of a merged class (e.g. traversable = road + sidewalk + crosswalk): pixels labelled in
     the group that are predicted in the group, over pixels labelled in the group."""
