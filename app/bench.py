@@ -70,6 +70,15 @@ def _write_json(path: str | None, results: object) -> int:
 
 
 def run_bench(args: argparse.Namespace) -> int:
+    if args.report:
+        from app.report import report, update
+
+        if args.update:
+            changed = update(Path(args.update))
+            print(f"{'updated' if changed else 'unchanged'}: the results table in {args.update}")
+        else:
+            print(report())
+        return 0
     if args.suite == "models":
         return run_models_suite(args)
     if args.suite == "feedback":

@@ -486,7 +486,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
             report[f"{m.name} on {spec}"] = s
             line = f"{m.name} on {spec}: {s['frames']} images, tPA {s['tPA']}"
             if "mIoU" in s:
-                line += f", traversable IoU {s['traversable_IoU']}, mIoU {s['mIoU']}, mPA {s['mPA']}"
+                line += (
+                    f", traversable IoU {s['traversable_IoU']}, mIoU {s['mIoU']}, mPA {s['mPA']}"
+                )
                 line += ", IoU " + ", ".join(
                     f"{k} {v}" for k, v in s["iou"].items() if v is not None
                 )
@@ -987,6 +989,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--profile", default="default", help="feedback suite: feedback profile [default]"
     )
     p.add_argument("--json", help="also write the results as JSON to this file")
+    p.add_argument(
+        "--report",
+        action="store_true",
+        help="print the table of targets against the figures in docs/results/*.json",
+    )
+    p.add_argument("--update", metavar="README", help="--report: rewrite that file's results block")
     p.set_defaults(fn=cmd_bench)
     return parser
 

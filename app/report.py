@@ -1,0 +1,230 @@
+"""`assist bench --report`: the README's table of targets against the latest measured figures,
+made from the benchmarks' JSON files in `docs/results/` (each written by the command its row
+names, with `--json`), so a rerun of a benchmark and of this command updates the README and no
+figure there is typed by hand. `--update README.md` rewrites the block between the markers.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
+BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+
+
+@dataclass(frozen=True)
+class Row:
+    what: str
+    target: str
+    # JSON file in docs/results and how to read the figure (None: not in the file).
+    source: str
+    read: Callable[[Any], float | None]
+    # The figure passes when `ok(value)`.
+    ok: Callable[[float], bool]
+    unit: str = "%"
+
+
+def _eval(key: str, metric: str) -> Callable[[Any], float | None]:
+    """A metric of the default model in an `assist eval --json` file (key: the data spec)."""
+
+    def read(d: dict[str, Any]) -> float | None:
+        entry = next((v for k, v in d.items() if k.startswith(f"default on {key}:")), None)
+        if entry is None:
+            return None
+        value = entry["iou"].get(metric) if metric in entry.get("iou", {}) else entry.get(metric)
+        return None if value is None else 100.0 * float(value)
+
+    return read
+
+
+def _heldout(metric: str) -> Callable[[Any], float | None]:
+    """Mean over the held-out synthetic walks (one per camera profile) of the default model."""
+
+    def read(d: dict[str, Any]) -> float | None:
+        vals = []
+        for key, entry in d.items():
+            if not key.startswith("default on walks:"):
+                continue
+            v = entry["iou"].get(metric) if metric in entry.get("iou", {}) else entry.get(metric)
+            if v is not None:
+                vals.append(float(v))
+        return 100.0 * statistics.mean(vals) if vals else None
+
+    return read
+
+
+def _key(name: str, scale: float = 1.0) -> Callable[[Any], float | None]:
+    def read(d: dict[str, Any]) -> float | None:
+        v = d.get(name)
+        return None if v is None else scale * float(v)
+
+    return read
+
+
+def _default_architecture() -> str | None:
+    """The model name in the shipped default's ONNX metadata."""
+    from app.segment import DEFAULT_MODEL
+    from assist.runtime import ModelError, Segmenter
+
+    try:
+        return Segmenter(DEFAULT_MODEL, threads=1).meta.model
+    except ModelError:
+        return None
+
+
+def _speed_ratio(d: dict[str, Any]) -> float | None:
+    """ms of the default model's architecture over erfpsp-seq's, onnxruntime fp32, 320x240, in
+    the same `assist bench` run."""
+    ms = {
+        e["model"]: e["ms_median"]
+        for e in d.get("entries", [])
+        if e["backend"] == "ort-fp32" and (e["width"], e["height"]) == (320, 240)
+    }
+    default = _default_architecture()
+    if default not in ms or "erfpsp-seq" not in ms:
+        return None
+    return float(ms[default] / ms["erfpsp-seq"])
+
+
+ROWS = (
+    Row(
+        "CamVid val road IoU",
+        ">= 96.5 %",
+        "eval_camvid.json",
+        _eval("camvid", "road"),
+        lambda v: v >= 96.5,
+    ),
+    Row(
+        "CamVid val sidewalk IoU",
+        ">= 87 %",
+        "eval_camvid.json",
+        _eval("camvid", "sidewalk"),
+        lambda v: v >= 87.0,
+    ),
+    Row(
+        "CamVid val tPA (road + sidewalk)",
+        ">= 99 %",
+        "eval_camvid.json",
+        _eval("camvid", "tPA"),
+        lambda v: v >= 99.0,
+    ),
+    Row(
+        "CamVid val traversable IoU",
+        ">= 97.5 %",
+        "eval_camvid.json",
+        _eval("camvid", "traversable_IoU"),
+        lambda v: v >= 97.5,
+    ),
+    Row(
+        "CamVid val 11-class mIoU",
+        ">= 72 %",
+        "eval_camvid.json",
+        _eval("camvid", "mIoU"),
+        lambda v: v >= 72.0,
+    ),
+    Row(
+        "held-out synthetic walks (seed 901, 5 cameras) curb IoU",
+        ">= 50 %",
+        "eval_heldout.json",
+        _heldout("curb"),
+        lambda v: v >= 50.0,
+    ),
+    Row(
+        "held-out synthetic walks tPA",
+        ">= 95 %",
+        "eval_heldout.json",
+        _heldout("tPA"),
+        lambda v: v >= 95.0,
+    ),
+    Row(
+        "curbs/drop-offs warned >= 2 m ahead, model masks",
+        ">= 90 %",
+        "bench_feedback_model.json",
+        _key("warned_fraction", 100.0),
+        lambda v: v >= 90.0,
+    ),
+    Row(
+        "false warnings per minute, model masks",
+        "<= 1",
+        "bench_feedback_model.json",
+        _key("false_warnings_per_min"),
+        lambda v: v <= 1.0,
+        "",
+    ),
+    Row(
+        "direction error (median), model masks",
+        "<= 10 deg",
+        "bench_feedback_model.json",
+        _key("direction_error_median_deg"),
+        lambda v: v <= 10.0,
+        " deg",
+    ),
+    Row(
+        "curbs/drop-offs warned >= 2 m ahead, ground-truth masks",
+        ">= 90 %",
+        "bench_feedback.json",
+        _key("warned_fraction", 100.0),
+        lambda v: v >= 90.0,
+    ),
+    Row(
+        "default model time / erfpsp-seq time, 320x240, onnxruntime fp32",
+        "<= 1.00",
+        "bench_models.json",
+        _speed_ratio,
+        lambda v: v <= 1.0,
+        "",
+    ),
+)
+
+COMMANDS = {
+    "eval_camvid.json": "assist eval --model config/models/*.onnx --data camvid:../shared/data/camvid:val --json docs/results/eval_camvid.json",
+    "eval_heldout.json": "assist eval --model config/models/*.onnx --data walks:DIR... (seed 901, every camera) --json docs/results/eval_heldout.json",
+    "bench_feedback_model.json": "assist bench --suite feedback --masks model --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback_model.json",
+    "bench_feedback.json": "assist bench --suite feedback --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback.json",
+    "bench_models.json": "assist bench --models erfpsp-seq ... --sizes 320x240 --backends ort-fp32 --json docs/results/bench_models.json",
+}
+
+
+def report(results: Path = RESULTS) -> str:
+    """The markdown table (and where each figure comes from)."""
+    lines = [
+        "| target | goal | measured | |",
+        "|---|---|---|---|",
+    ]
+    cache: dict[str, Any] = {}
+    for row in ROWS:
+        path = results / row.source
+        if row.source not in cache:
+            cache[row.source] = json.loads(path.read_text()) if path.is_file() else None
+        data = cache[row.source]
+        value = row.read(data) if data is not None else None
+        if value is None:
+            lines.append(f"| {row.what} | {row.target} | not measured | |")
+            continue
+        text = f"{value:.1f}{row.unit}" if row.unit else f"{value:.2f}"
+        lines.append(
+            f"| {row.what} | {row.target} | {text} | {'met' if row.ok(value) else 'missed'} |"
+        )
+    lines.append("")
+    lines.append("From `docs/results/` (`assist bench --report`), each file written by:")
+    for name, cmd in COMMANDS.items():
+        lines.append(f"- `{name}`: `{cmd}`")
+    return "\n".join(lines)
+
+
+def update(readme: Path, results: Path = RESULTS) -> bool:
+    """Rewrite the README's block between the markers; True when it changed."""
+    text = readme.read_text()
+    if BEGIN not in text or END not in text:
+        raise ValueError(f"{readme}: no {BEGIN} ... {END} block to update")
+    head, rest = text.split(BEGIN, 1)
+    _old, tail = rest.split(END, 1)
+    new = f"{head}{BEGIN}\n{report(results)}\n{END}{tail}"
+    if new != text:
+        readme.write_text(new)
+    return new != text

@@ -1,0 +1,65 @@
+"""The README's results table comes from docs/results by `assist bench --report`."""
+
+import json
+from pathlib import Path
+
+from app.cli import main
+from app.report import BEGIN, END, report, update
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_readme_table_is_the_reports_output() -> None:
+    text = (ROOT / "README.md").read_text()
+    block = text.split(BEGIN, 1)[1].split(END, 1)[0].strip("\n")
+    assert block == report(), "run: assist bench --report --update README.md"
+
+
+def test_the_readme_is_short_and_opens_with_the_two_commands() -> None:
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 150
+    first = lines.index("```bash")
+    assert lines[first + 3] == "```" and "assist run" in lines[first + 1]
+    assert "pytest" in lines[first + 2]
+    assert any("not a certified mobility aid" in line for line in lines[:40])
+
+
+def test_figures_are_read_from_the_json_and_judged(tmp_path: Path) -> None:
+    (tmp_path / "eval_camvid.json").write_text(
+        json.dumps(
+            {
+                "default on camvid:x:val": {
+                    "tPA": 0.991,
+                    "traversable_IoU": 0.97,
+                    "mIoU": 0.75,
+                    "iou": {"road": 0.97, "sidewalk": 0.5},
+                }
+            }
+        )
+    )
+    (tmp_path / "bench_feedback_model.json").write_text(
+        json.dumps(
+            {
+                "warned_fraction": 0.8,
+                "false_warnings_per_min": 0.5,
+                "direction_error_median_deg": 4.0,
+            }
+        )
+    )
+    table = report(tmp_path)
+    assert "| CamVid val road IoU | >= 96.5 % | 97.0% | met |" in table
+    assert "| CamVid val sidewalk IoU | >= 87 % | 50.0% | missed |" in table
+    assert "| CamVid val traversable IoU | >= 97.5 % | 97.0% | missed |" in table
+    assert "model masks | >= 90 % | 80.0% | missed |" in table
+    assert "| false warnings per minute, model masks | <= 1 | 0.50 | met |" in table
+    assert "held-out synthetic walks tPA | >= 95 % | not measured |" in table
+    readme = tmp_path / "R.md"
+    readme.write_text(f"# x\n{BEGIN}\nold\n{END}\nafter\n")
+    assert update(readme, tmp_path) and "old" not in readme.read_text()
+    assert readme.read_text().endswith(f"{END}\nafter\n")
+    assert not update(readme, tmp_path)
+
+
+def test_report_command_prints_the_table(capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["bench", "--report"]) == 0
+    assert "| target | goal | measured |" in capsys.readouterr().out
