@@ -5,9 +5,12 @@ The Cityscapes-trained ESPNetv2 files (`../shared/weights/espnetv2-cityscapes/`)
 Cityscapes train ids plus background. `CITYSCAPES_TRAIN` names those 20 channels; the assist set's
 `cityscapes` mapping (config/labels/assist.yaml) says which assist class each one becomes. A model
 for the assist set keeps every pretrained tensor but the classifier, whose rows are copied from the
-first Cityscapes channel that maps onto each assist class; classes no channel maps onto (curb,
-crosswalk) get fresh rows: small random weights and a bias well below the others', so before any
-training they are never the argmax and the mapped classes keep their zero-shot predictions.
+first Cityscapes channel that maps onto each assist class. Classes no channel maps onto (curb,
+crosswalk, obstacle) get fresh rows seeded from a related channel (`FRESH_SEEDS`: a curb is the
+sidewalk's edge, a crosswalk lies on the road) with a little noise and a bias one logit lower, so
+before training they never win the argmax and the mapped classes keep their zero-shot
+predictions, yet a short fine-tuning can move them: a row started from near zero with a bias
+far below the others (the first version) did not learn curbs in 300 Adam steps at 2e-4.
 """
 
 from __future__ import annotations
@@ -42,8 +45,10 @@ CITYSCAPES_TRAIN = (
     "bicycle",
     "background",
 )
-# How far below the lowest copied bias a fresh class starts (logits).
-FRESH_BIAS_MARGIN = 4.0
+# Which Cityscapes channel a class without one starts from, and how far below it (logits).
+FRESH_SEEDS = {"curb": "sidewalk", "crosswalk": "road", "obstacle": "background"}
+FRESH_BIAS_MARGIN = 1.0
+FRESH_NOISE = 0.01
 
 
 class PretrainedError(ValueError):
@@ -114,14 +119,14 @@ def load_pretrained(model: nn.Module, path: Path | str, target: LabelSet) -> lis
     fresh = []
     gen = torch.Generator().manual_seed(0)
     with torch.no_grad():
-        low = float(src_b.min()) - FRESH_BIAS_MARGIN
         for row, src in enumerate(sources):
             if src is None:
-                fresh.append(target.classes[row].name)
-                classifier.weight[row] = 0.01 * torch.randn(
-                    classifier.weight.shape[1:], generator=gen
-                )
-                classifier.bias[row] = low
+                name = target.classes[row].name
+                fresh.append(name)
+                seed = CITYSCAPES_TRAIN.index(FRESH_SEEDS.get(name, "background"))
+                noise = FRESH_NOISE * torch.randn(classifier.weight.shape[1:], generator=gen)
+                classifier.weight[row] = src_w[seed] + noise
+                classifier.bias[row] = src_b[seed] - FRESH_BIAS_MARGIN
             else:
                 classifier.weight[row] = src_w[src]
                 classifier.bias[row] = src_b[src]
