@@ -42,6 +42,7 @@ counted in `latency.json`, and the loop goes on. Outputs in the run folder: `cue
 from __future__ import annotations
 
 import collections
+import errno
 import contextlib
 import dataclasses
 import json
@@ -270,6 +271,7 @@ class LiveLoop:
         self._model_s: collections.deque[float] = collections.deque(maxlen=32)  # recent calls
         self._abandon_held: set[str] = set()  # stages at MAX_ABANDONED blocked calls (logged)
         self._segmenter: SegmenterLike | None = None
+        self._failed_outputs: set[str] = set()  # output files an I/O error stopped
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
     # -- logging ---------------------------------------------------------------------------
@@ -283,10 +285,18 @@ class LiveLoop:
             "source": source,
             "message": message,
         }
+        failed: OSError | None = None
         with self._lock:
             if self._events is not None:
-                self._events.write(json.dumps(rec) + "\n")
-                self._events.flush()
+                try:
+                    self._events.write(json.dumps(rec) + "\n")
+                    self._events.flush()
+                except OSError as exc:  # the log stops, never the walk
+                    failed, events, self._events = exc, self._events, None
+                    with contextlib.suppress(OSError):
+                        events.close()
+        if failed is not None:
+            self._output_failed("events.jsonl", failed)
         getattr(log, "error" if level == "error" else "warning" if level == "warning" else "info")(
             "%s: %s", source, message
         )
@@ -767,7 +777,10 @@ class LiveLoop:
             wav.close(self._t_session + 0.5)
             for n in wav.notices:
                 self.notice(n)
-            cues_file.close()
+            try:
+                cues_file.close()
+            except OSError as exc:
+                self._output_failed("cues.jsonl", exc)
             if p.modalities.haptics:
                 (o.out / "haptics.jsonl").write_text(haptics.to_jsonl())
             self.duration_s = self._t_session
@@ -831,14 +844,30 @@ class LiveLoop:
         return live
 
     def _render(self, renderer: CueRenderer, c: Cue, t: float, cues_file: Any) -> None:
+        """Guidance first: the cue goes to the walker, then to the log (a log that fails, a
+        full disk say, stops that output only, `_output_failed`)."""
         self.cues.append(c)
         self.counts[f"cue_{c.kind}"] += 1
-        cues_file.write(c.to_json() + "\n")
-        cues_file.flush()
         try:
             renderer.cue(c, t)
         except Exception as exc:
             self.event("error", "render", f"{c.kind} cue: {exc}")
+        if "cues.jsonl" not in self._failed_outputs:
+            try:
+                cues_file.write(c.to_json() + "\n")
+                cues_file.flush()
+            except OSError as exc:
+                self._output_failed("cues.jsonl", exc)
+
+    def _output_failed(self, name: str, exc: OSError) -> None:
+        """An output file cannot be written: that output stops, said once (stderr, the
+        summary's notices, events.jsonl while it works) and counted; guidance goes on."""
+        if name in self._failed_outputs:
+            return
+        self._failed_outputs.add(name)
+        self.counts["output_errors"] += 1
+        why = "disk full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
+        self.notice(f"recording stopped: {name}: {why}")
 
     def notice(self, text: str) -> None:
         if text not in self.notices:
@@ -952,10 +981,17 @@ class LiveLoop:
         self.cpu_s["process"] = time.process_time() - cpu0
         wall = time.perf_counter() - self._t_start
         summary = self._summary(wall)
-        (o.out / "latency.json").write_text(json.dumps(summary, indent=1) + "\n")
+        try:
+            (o.out / "latency.json").write_text(json.dumps(summary, indent=1) + "\n")
+        except OSError as exc:
+            self._output_failed("latency.json", exc)
         with self._lock:
-            self._events.close()
-            self._events = None
+            events, self._events = self._events, None
+        if events is not None:
+            try:
+                events.close()
+            except OSError as exc:
+                self._output_failed("events.jsonl", exc)
         return RunResult(o.out, self.cues, summary, self.notices)
 
     def stop(self) -> None:

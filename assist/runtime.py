@@ -176,6 +176,7 @@ class Segmenter:
         self.meta = ModelMeta.from_props(props, str(self.path))
         self.labels = self.meta.label_set
         self.input_name = self.session.get_inputs()[0].name
+        self._check_graph()
         self.want_confidence = confidence
         m = self.meta
         self._scale = (1.0 / (255.0 * np.asarray(m.std, np.float32))).reshape(1, 1, 3)
@@ -186,6 +187,26 @@ class Segmenter:
             role: np.isin(np.arange(256), self.labels.role_ids(role))
             for role in ("traversable", "curb", "obstacle")
         }
+
+    def _check_graph(self) -> None:
+        """The metadata must describe the graph: its input size and its number of classes
+        (where the graph fixes them), or the model would guide with a wrong class map."""
+        m, src = self.meta, str(self.path)
+        shape = self.session.get_inputs()[0].shape
+        want = [1, 3, m.height, m.width]
+        if len(shape) != 4 or any(
+            isinstance(g, int) and g != w for g, w in zip(shape, want, strict=False)
+        ):
+            raise ModelError(
+                f"{src}: the graph's input is {shape}, its metadata says 1x3x{m.height}x{m.width}"
+            )
+        out = self.session.get_outputs()[0].shape
+        n = len(self.labels.classes)
+        if len(out) != 4 or (isinstance(out[1], int) and out[1] != n):
+            raise ModelError(
+                f"{src}: the graph outputs {out}, its metadata lists {n} classes "
+                f"(label set '{self.labels.name}')"
+            )
 
     def preprocess(self, rgb: np.ndarray) -> np.ndarray:
         """uint8 HxWx3 RGB -> float32 1x3xhxw normalised at the model's input size."""
@@ -201,7 +222,14 @@ class Segmenter:
         return np.ascontiguousarray(x.transpose(2, 0, 1)[None])
 
     def logits(self, x: np.ndarray) -> np.ndarray:
+        """Raw logits; a model whose output is not finite everywhere (NaN, inf) raises
+        ModelError: its class map would be arbitrary (argmax of NaN is class 0, road)."""
         out: np.ndarray = self.session.run(None, {self.input_name: x})[0]
+        if not np.isfinite(out).all():
+            bad = float(np.mean(~np.isfinite(out)))
+            raise ModelError(
+                f"{self.path}: non-finite output on this frame ({100 * bad:.1f} % NaN or inf)"
+            )
         return out
 
     def segment_image(self, rgb: np.ndarray) -> Segmentation:

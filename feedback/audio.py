@@ -16,6 +16,7 @@ through `aplay` and never overlaps itself. `Mixer.write_wav` renders everything 
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import math
 import os
@@ -188,6 +189,7 @@ class WavStream(Sounds):
         self.late = 0  # sounds that arrived after their time was written
         self._closed = False
         self._lock = threading.Lock()  # sounds may come from a speech thread
+        self.error: OSError | None = None  # the write that stopped the recording
 
     def add(self, t_s: float, stereo: np.ndarray) -> None:
         start = round(t_s * RATE)
@@ -213,8 +215,12 @@ class WavStream(Sounds):
                 keep.append((start, s))
         self._events = keep
         pcm = (np.clip(buf * self.gain, -1.0, 1.0) * 32767.0).astype("<i2")
-        self._w.writeframes(pcm.tobytes())
         self._head = end
+        if self.error is None:
+            try:
+                self._w.writeframes(pcm.tobytes())
+            except OSError as exc:  # a full disk stops the recording, never the sound
+                self._stopped(exc)
 
     def close(self, end_s: float = 0.0) -> None:
         """Write what is left (to `end_s` or the last sound's end) and close the file."""
@@ -223,7 +229,16 @@ class WavStream(Sounds):
         self._closed = True
         last = max([self._head] + [start + len(s) for start, s in self._events])
         self.advance(max(end_s, last / RATE))
-        self._w.close()
+        try:
+            self._w.close()
+        except OSError as exc:
+            self._stopped(exc)
+
+    def _stopped(self, exc: OSError) -> None:
+        if self.error is None:
+            self.error = exc
+            why = "disk full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
+            self.notices.append(f"recording stopped: {os.path.basename(self.path)}: {why}")
 
     def __enter__(self) -> WavStream:
         return self

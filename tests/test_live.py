@@ -532,3 +532,41 @@ def test_capture_stamps_stay_bounded_when_depth_checks_outrun_the_model(tmp_path
         if k % 5 == 0:
             loop._note_capture(k, float(k))  # the full plan of a frame already checked
     assert len(loop._cap_of) == 512 and min(loop._cap_of) == 2000 - 512
+
+
+def test_a_full_disk_stops_the_recording_never_the_guidance(tmp_path: Path) -> None:
+    """Every file output on a full disk (/dev/full answers each write with ENOSPC): the cues
+    still reach the sound card, a camera stall is still announced, the run lasts its length,
+    and the failure is said once per output instead of a traceback."""
+    out = tmp_path / "run"
+    out.mkdir()
+    for name in ("cues.jsonl", "events.jsonl", "audio.wav", "latency.json"):
+        (out / name).symlink_to("/dev/full")
+    shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), "disconnect": (1.0, 1.6)}
+    fps = shared["walk"].meta.fps
+    sd = FakeSoundDevice()
+    opts = RunOptions(
+        out=out,
+        profile=load_feedback_profile("default"),
+        frames=int(3.0 * fps),
+        video=False,
+        sd=sd,
+        fps=fps,
+        progress=False,
+    )
+    loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
+    deadline = threading.Timer(20.0, loop.stop)
+    deadline.start()
+    shared["t0"] = time.perf_counter()
+    try:
+        res = loop.run()
+    finally:
+        deadline.cancel()
+    kinds = [c.kind for c in res.cues]
+    assert "direction" in kinds and "lost" in kinds  # the stall was announced
+    assert res.summary["frames_processed"] >= 0.6 * 3.0 * fps  # the walk went on
+    assert np.abs(sd.streams[-1].signal()).max(initial=0) > 0  # and was heard
+    stopped = [n for n in res.notices if n.startswith("recording stopped")]
+    for name in ("cues.jsonl", "events.jsonl", "audio.wav", "latency.json"):
+        assert [n for n in stopped if name in n] == [f"recording stopped: {name}: disk full"]
+    assert loop.counts["output_errors"] == 4

@@ -1,3 +1,4 @@
+import json
 import numpy as np
 import pytest
 import torch
@@ -158,3 +159,45 @@ def test_psp_bin_average_is_ceil_mode_pooling(h: int, w: int) -> None:
         k = (-(-h // bins), -(-w // bins))
         ref = torch.nn.functional.avg_pool2d(x, k, stride=k, ceil_mode=True)
         assert torch.allclose(_bin_average(x, h, w, bins), ref, atol=1e-6)
+
+
+def test_a_model_that_outputs_nan_is_not_trusted(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = create_model("erfpsp-seq", N).eval()
+    with torch.no_grad():
+        model.decoder.classifier.bias[3] = float("nan")
+    seg = Segmenter(
+        export_onnx(model, ModelMeta("erfpsp-seq", LABELS, 64, 48), tmp_path / "nan.onnx")
+    )
+    with pytest.raises(ModelError, match=r"nan.onnx: non-finite output on this frame"):
+        seg.segment_image(np.zeros((48, 64, 3), np.uint8))
+
+
+def test_metadata_that_contradicts_the_graph_is_refused_at_load(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import onnx
+
+    path = export_onnx(
+        create_model("enet", N).eval(), ModelMeta("enet", LABELS, 64, 48), tmp_path / "m.onnx"
+    )
+    three = load_label_set("assist")
+    proto = onnx.load(str(path))
+    fewer = ModelMeta("enet", three, 64, 48).to_props()
+    classes = json.loads(fewer["assist.classes"])[:3]
+    for p in proto.metadata_props:
+        if p.key == "assist.classes":
+            p.value = json.dumps(classes)
+    onnx.save(proto, str(tmp_path / "classes.onnx"))
+    with pytest.raises(
+        ModelError, match=r"classes.onnx: the graph outputs .* its metadata lists 3 classes"
+    ):
+        Segmenter(tmp_path / "classes.onnx")
+    for p in proto.metadata_props:
+        if p.key == "assist.classes":
+            p.value = json.dumps(json.loads(fewer["assist.classes"]))
+        if p.key == "assist.input":
+            p.value = json.dumps({**json.loads(p.value), "width": 320, "height": 240})
+    onnx.save(proto, str(tmp_path / "size.onnx"))
+    with pytest.raises(
+        ModelError,
+        match=r"size.onnx: the graph's input is \[1, 3, 48, 64\], its metadata says 1x3x240x320",
+    ):
+        Segmenter(tmp_path / "size.onnx")
