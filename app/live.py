@@ -42,9 +42,9 @@ counted in `latency.json`, and the loop goes on. Outputs in the run folder: `cue
 from __future__ import annotations
 
 import collections
-import errno
 import contextlib
 import dataclasses
+import errno
 import json
 import logging
 import statistics
