@@ -107,11 +107,13 @@ def cmd_walk_info(args: argparse.Namespace) -> int:
 
 
 def cmd_walk_view(args: argparse.Namespace) -> int:
+    from app.profile_try import refuse_inside
     from app.viewer import write_view
     from devices.labels import load_label_set
     from devices.replay import open_recording
     from devices.walk import FrameProblem, Walk
 
+    refuse_inside(Path(args.out), Path(args.walk))
     rec = open_recording(args.walk)
     labels = load_label_set(rec.meta.labels) if rec.meta.labels else None
     problems: list[FrameProblem] = []
@@ -212,6 +214,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     options = camera_options(args, args.camera_profile)
     if args.camera == "replay":
         options["labels"] = False  # ground truth, if the walk has it, is not for the loop
+    walk_out = Path(args.out) / "walk"
+    if args.record and walk_out.is_dir() and any(walk_out.iterdir()) and not args.overwrite:
+        raise ConfigError(
+            f"{walk_out} already holds a recorded walk; give --overwrite to replace it, "
+            "or another --out"
+        )
+    if args.camera == "replay":
+        from app.profile_try import refuse_inside
+
+        refuse_inside(Path(args.out), Path(args.walk))
     model = Path(args.model) if args.model else default_model()
     profile = load_feedback_profile(args.profile)
     info, fps, total = None, 15.0, args.frames
@@ -247,6 +259,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         frames=args.frames,
         video=not args.no_video,
         record=args.record,
+        overwrite=args.overwrite,
         show=args.show,
         camera_info=info,
         fps=fps,
@@ -689,6 +702,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="assist-out", help="output folder [assist-out]")
     p.add_argument("--record", action="store_true", help="keep the walk in OUT/walk too")
+    p.add_argument(
+        "--overwrite", action="store_true", help="--record: replace an existing OUT/walk"
+    )
     pace = p.add_mutually_exclusive_group()
     pace.add_argument(
         "--realtime", action="store_true", help="replay/synthetic: at the walk's own pace (default)"
@@ -1007,7 +1023,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     fn: Callable[[argparse.Namespace], int] = args.fn
     errors = USER_ERRORS
-    if args.command in ("run", "export", "segment", "bench", "train", "eval", "teach"):
+    if args.command in ("run", "export", "segment", "bench", "train", "eval", "teach", "profile"):
         from assist.data.datasets import DatasetError
         from assist.runtime import ModelError
 

@@ -167,6 +167,8 @@ class RunOptions:
     frames: int | None = None  # stop after this many processed frames
     video: bool = True
     record: bool = False
+    # --record may replace an earlier OUT/walk (otherwise an existing one is refused).
+    overwrite: bool = False
     show: bool = False
     live_audio: bool = True  # try the sound card (never in --fast)
     sd: ModuleType | None = None  # a sounddevice module (tests pass a fake)
@@ -775,8 +777,11 @@ class LiveLoop:
                 live.close()
             self.counts["late_sounds"] += wav.late
             wav.close(self._t_session + 0.5)
+            if wav.error is not None:
+                self._output_failed("audio.wav", wav.error)
             for n in wav.notices:
-                self.notice(n)
+                if not n.startswith("recording stopped"):  # said by _output_failed
+                    self.notice(n)
             try:
                 cues_file.close()
             except OSError as exc:
@@ -901,7 +906,7 @@ class LiveLoop:
                             fps=fps,
                             camera=o.camera_info or CameraInfo(profile="unknown", model="unknown"),
                             provenance={"tool": "assist run --record"},
-                            overwrite=True,
+                            overwrite=o.overwrite,
                         )
                     writer.write(f)
                 if not (o.video or show):

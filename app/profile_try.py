@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,8 +22,10 @@ import numpy as np
 from tqdm import tqdm
 
 from app.viewer import depth_image
+from devices.frame import FrameError
 from devices.labels import load_label_set
 from devices.replay import open_recording
+from devices.walk import WalkError
 from feedback.audio import RATE, Mixer
 from feedback.haptics import RecordingSink
 from feedback.planner import Tracker, plan
@@ -64,7 +67,47 @@ def try_profile(
     progress: bool = True,
     video: bool = True,
 ) -> TryResult:
+    """Replay `walk` with `profile` into `out` (cues.jsonl, audio.wav, overlay.mp4, stats.json).
+
+    Everything is written to a temporary folder beside `out` and moved into place only when the
+    run succeeds, so a failed try never leaves half its outputs beside an earlier run's. Frames
+    that cannot be read are skipped and counted (`stats["skipped_frames"]`), as `assist run`
+    does; a walk with no readable frame is an error."""
+    import shutil
+    import tempfile
+
+    refuse_inside(out, walk)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        res = _try_profile(walk, profile, tmp, model, frames, progress, video)
+        out.mkdir(parents=True, exist_ok=True)
+        for item in tmp.iterdir():
+            os.replace(item, out / item.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return res
+
+
+def refuse_inside(out: Path, walk: Path) -> None:
+    """No command writes into a walk folder it reads."""
+    w, o = Path(walk).resolve(), Path(out).resolve()
+    if w.is_dir() and (o == w or w in o.parents):
+        raise WalkError(f"{out}: inside the walk {walk} being read; choose an --out outside it")
+
+
+def _try_profile(
+    walk: Path,
+    profile: FeedbackProfile,
+    out: Path,
+    model: Path | None,
+    frames: int | None,
+    progress: bool,
+    video: bool,
+) -> TryResult:
     rec = open_recording(walk)
+    if len(rec) == 0:
+        raise WalkError(f"{walk}: the walk has no frames")
     segmenter = None
     if model is not None or rec.meta.labels is None:
         from app.segment import default_model
@@ -85,8 +128,13 @@ def try_profile(
     writer = None
     caption, caption_until = "", -1.0
     duration = 0.0
+    skipped: list[str] = []
     for k in tqdm(range(n), desc=f"profile {profile.name}", unit="frame", disable=not progress):
-        f = rec.frame(k)
+        try:
+            f = rec.frame(k)
+        except (WalkError, FrameError, OSError) as exc:  # a bad frame is skipped, as in run
+            skipped.append(str(exc))
+            continue
         t = (f.t_ns - t0) * 1e-9
         duration = t
         trav, curb, obst, road = _masks(f, segmenter)
@@ -125,9 +173,15 @@ def try_profile(
     if profile.modalities.haptics:
         (out / "haptics.jsonl").write_text(haptics.to_jsonl())
     mixer.write_wav(str(out / "audio.wav"), duration + 0.5)
+    if len(skipped) == n:
+        raise WalkError(f"{walk}: no readable frame (first problem: {skipped[0]})")
     stats = _stats(cues, duration, speed, profile)
+    stats["skipped_frames"] = len(skipped)
     (out / "stats.json").write_text(json.dumps(stats, indent=1))
-    return TryResult(cues, stats, mixer.notices)
+    notices = list(mixer.notices)
+    if skipped:
+        notices.append(f"skipped {len(skipped)} unreadable frames (first: {skipped[0]})")
+    return TryResult(cues, stats, notices)
 
 
 def overlay_image(

@@ -1,0 +1,71 @@
+"""Nothing recorded is lost: no command overwrites a walk or an earlier run's outputs silently."""
+
+import shutil
+from pathlib import Path
+
+from app.cli import SAMPLE_WALK, main
+from devices.walk import CameraInfo, WalkWriter
+
+
+def test_record_refuses_an_existing_walk_unless_asked(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    args = [
+        "run",
+        "--fast",
+        "--frames",
+        "6",
+        "--no-video",
+        "--record",
+        "--out",
+        str(tmp_path),
+        "-q",
+    ]
+    assert main(args) == 0
+    first = sorted(p.name for p in (tmp_path / "walk" / "color").iterdir())
+    capsys.readouterr()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "already holds a recorded walk; give --overwrite" in err and len(err.splitlines()) == 1
+    assert sorted(p.name for p in (tmp_path / "walk" / "color").iterdir()) == first
+    assert main([*args, "--overwrite"]) == 0
+
+
+def test_no_command_writes_into_the_walk_it_reads(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    walk = tmp_path / "walk"
+    shutil.copytree(SAMPLE_WALK, walk)
+    frame = walk / "color" / "000000.jpg"
+    before = frame.read_bytes()
+    assert main(["walk", "view", str(walk), "--out", str(frame)]) == 2
+    assert frame.read_bytes() == before
+    assert main(["profile", "try", str(walk), "--out", str(walk / "try"), "-q"]) == 2
+    assert main(["run", "--walk", str(walk), "--out", str(walk), "--frames", "2", "-q"]) == 2
+    assert "inside the walk" in capsys.readouterr().err
+    assert not (walk / "try").exists() and not (walk / "cues.jsonl").exists()
+
+
+def test_a_failed_try_leaves_the_earlier_run_whole(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "try"
+    assert main(["profile", "try", str(SAMPLE_WALK), "--out", str(out), "--frames", "8", "-q"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    junk = tmp_path / "junk.onnx"
+    junk.write_bytes(b"not a model")
+    args = ["profile", "try", str(SAMPLE_WALK), "--out", str(out), "--model", str(junk), "-q"]
+    assert main(args) == 2
+    assert "junk.onnx: not a loadable ONNX model" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no leftovers
+
+
+def test_an_empty_walk_is_one_clear_error(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from devices.frame import Intrinsics
+
+    empty = tmp_path / "empty"
+    with WalkWriter(
+        empty,
+        intrinsics=Intrinsics(64, 48, 50.0, 50.0, 31.5, 23.5),
+        fps=15.0,
+        camera=CameraInfo(profile="d435", model="test"),
+    ):
+        pass
+    assert main(["profile", "try", str(empty), "--out", str(tmp_path / "o"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "has no frames" in err and "Traceback" not in err
