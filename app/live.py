@@ -80,7 +80,15 @@ log = logging.getLogger("assist.run")
 
 T = TypeVar("T")
 TICK_S = 0.05  # the feedback thread wakes at least this often
-STALL_S = 0.3  # no usable scene for this long = perception lost
+STALL_S = 0.3  # no usable scene for this long = perception lost (camera, depth, model errors)
+# While the camera delivers and the model is only slow (in a call, no error), "vision stopped"
+# waits for the model's own limit: 3 x the p90 of its recent calls, at least 1.0 s (longer than
+# the slowest calls the default model made on a busy 2-core machine, 400-800 ms, so those never
+# raise a false stop) and at most 1.3 s (a hung model is announced within 1.5 s, with the 50 ms
+# watchdog tick and the cue's rendering). Depth-only checks go on meanwhile.
+MODEL_STALL_FLOOR_S = 1.0
+MODEL_STALL_CEILING_S = 1.3
+MODEL_STALL_P90_TIMES = 3.0
 MIN_DEPTH_VALID = 0.02  # below this share of valid depth pixels a frame has "no depth"
 MODEL_RELOAD_AFTER = 5  # consecutive model exceptions before the model is reloaded
 STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much longer
@@ -689,7 +697,7 @@ class LiveLoop:
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
                     stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
-                if now - stalled_since >= STALL_S and not new:
+                if now - stalled_since >= self._stall_limit_s(now) and not new:
                     t_tick = (
                         now - self._t_start
                         if not o.fast
@@ -790,11 +798,36 @@ class LiveLoop:
                 (o.out / "haptics.jsonl").write_text(haptics.to_jsonl())
             self.duration_s = self._t_session
 
+    def _model_stall_s(self) -> float:
+        """How long the model may take before `vision stopped`, from its recent calls."""
+        recent = sorted(self._model_s)
+        p90 = recent[int(0.9 * (len(recent) - 1))] if recent else 0.0
+        return min(MODEL_STALL_CEILING_S, max(MODEL_STALL_FLOOR_S, MODEL_STALL_P90_TIMES * p90))
+
+    def _camera_stale(self, now: float) -> bool:
+        """No frame from the camera for STALL_S. In --fast replay frames wait for the model
+        (read ahead losslessly), so while a model call runs the camera is not the cause."""
+        if self.o.fast and self._calls["model"] is not None:
+            return False
+        return self._last_frame_wall is None or now - self._last_frame_wall >= STALL_S
+
+    def _stall_limit_s(self, now: float) -> float:
+        """Seconds without a usable scene before the watchdog says `lost`: STALL_S, or the
+        model's own limit while the camera delivers and the model is only slow (in a call,
+        with no error)."""
+        running = self._calls["model"]
+        slow_model = (
+            running is not None
+            and running[2] == "segment()"
+            and self._model_down is None
+            and self._camera_down is None
+            and not self._camera_stale(now)
+        )
+        return self._model_stall_s() if slow_model else STALL_S
+
     def _why_lost(self, now: float) -> str:
         """What a watchdog `lost` cue says: the camera, the model, else perception at large."""
-        if self._camera_down is not None or (
-            self._last_frame_wall is None or now - self._last_frame_wall >= STALL_S
-        ):
+        if self._camera_down is not None or self._camera_stale(now):
             return "camera lost, stop and wait"
         if self._model_down is not None or (
             self._last_seg_wall is None or now - self._last_seg_wall >= STALL_S

@@ -105,6 +105,10 @@ class TruthSegmenter:
 
     def segment(self, frame: Frame) -> TruthSeg:
         time.sleep(self.s.get("model_s", 0.0))  # a model slower than the camera
+        self.s["calls"] = self.s.get("calls", 0) + 1
+        every, spike_s = self.s.get("spikes", (0, 0.0))
+        if every and self.s["calls"] % every == 0:
+            time.sleep(spike_s)  # a busy machine: now and then one call is very slow
         now = time.perf_counter() - self.s["t0"]
         if now >= self.s.get("model_hang", 1e9) and self.nth == 1:
             self.s["release"].wait(30.0)  # a hung accelerator: this model never returns
@@ -434,10 +438,11 @@ def run_hung(
 
 
 def _lost_then_back(cues: list[dict[str, Any]], says: str, at: float = 1.0) -> float:
-    """A `lost` cue naming `says` within 500 ms of the fault at `at` s, then `perception
-    back`; returns how long after the fault it was back."""
+    """A `lost` cue naming `says` in time after the fault at `at` s (a camera within 500 ms,
+    a hung model within 1.5 s), then `perception back`; returns how long after the fault it
+    was back."""
     lost = _first(cues, "lost", at - 0.1)
-    assert says in lost["text"] and lost["fault_s"] - at <= 0.5
+    assert says in lost["text"] and lost["fault_s"] - at <= (1.5 if says == "vision" else 0.5)
     back = _first(cues, "info", lost["fault_s"])
     assert back["text"] == "perception back"
     return float(back["fault_s"] - at)
@@ -570,3 +575,18 @@ def test_a_full_disk_stops_the_recording_never_the_guidance(tmp_path: Path) -> N
     for name in ("cues.jsonl", "events.jsonl", "audio.wav", "latency.json"):
         assert [n for n in stopped if name in n] == [f"recording stopped: {name}: disk full"]
     assert loop.counts["output_errors"] == 4
+
+
+def test_slow_model_calls_on_a_busy_machine_raise_no_false_stop(tmp_path: Path) -> None:
+    """Calls of 0.8 s now and then (as the default model gave on a busy 2-core machine) are
+    not "vision stopped": the model's own limit is at least 1.0 s."""
+    summary, cues, _ = run_with_faults(tmp_path, seconds=5.0, spikes=(12, 0.8))
+    assert [c["text"] for c in cues if c["kind"] == "lost"] == []
+    assert "perception back" not in [c["text"] for c in cues]
+
+
+def test_a_hung_model_is_announced_within_1_5_s(tmp_path: Path) -> None:
+    summary, cues, shared = run_hung(tmp_path, 3.0, model_hang=1.0)
+    lost = _first(cues, "lost", 0.9)
+    assert lost["text"].startswith("vision stopped")  # not "camera lost"
+    assert lost["fault_s"] - 1.0 <= 1.5
