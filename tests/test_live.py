@@ -580,13 +580,13 @@ def test_a_full_disk_stops_the_recording_never_the_guidance(tmp_path: Path) -> N
 def test_slow_model_calls_on_a_busy_machine_raise_no_false_stop(tmp_path: Path) -> None:
     """Calls of 0.8 s now and then (as the default model gave on a busy 2-core machine) are
     not "vision stopped": the model's own limit is at least 1.0 s."""
-    summary, cues, _ = run_with_faults(tmp_path, seconds=5.0, spikes=(12, 0.8))
+    _, cues, _ = run_with_faults(tmp_path, seconds=5.0, spikes=(12, 0.8))
     assert [c["text"] for c in cues if c["kind"] == "lost"] == []
     assert "perception back" not in [c["text"] for c in cues]
 
 
 def test_a_hung_model_is_announced_within_1_5_s(tmp_path: Path) -> None:
-    summary, cues, shared = run_hung(tmp_path, 3.0, model_hang=1.0)
+    _, cues, _ = run_hung(tmp_path, 3.0, model_hang=1.0)
     lost = _first(cues, "lost", 0.9)
     assert lost["text"].startswith("vision stopped")  # not "camera lost"
     assert lost["fault_s"] - 1.0 <= 1.5
