@@ -58,14 +58,28 @@ def tone(freq_hz: float, dur_s: float, kind: str = "sine") -> np.ndarray:
 
 
 def earcon(kind: str, step_m: float = 0.0) -> np.ndarray:
-    """Curb: two notes (up for a step up, down for a step down); drop-off: a falling sweep."""
+    """The sound of a safety cue, heard with or without speech (speech comes on top).
+
+    Curb: two notes (up for a step up, down for a step down); drop-off: a falling sweep;
+    stop: three short high beeps; lost (perception or a device gone): a low two-note fall,
+    twice; obstacle: a sharp double beep."""
+    gap = np.zeros(int(0.03 * RATE), np.float32)
     if kind == "dropoff":
         t = np.arange(int(0.35 * RATE)) / RATE
         f = 700 * np.exp(-t * 3.0)
         wave = np.sin(2 * np.pi * np.cumsum(f) / RATE)
         return (wave * np.minimum(1, (0.35 - t) / 0.05)).astype(np.float32)
+    if kind == "stop":
+        beep = tone(1400.0, 0.07, "beep")
+        return np.concatenate([beep, gap, gap, beep, gap, gap, beep])
+    if kind == "lost":
+        fall = np.concatenate([tone(440.0, 0.15), gap, tone(330.0, 0.2)])
+        return np.concatenate([fall, np.zeros(int(0.12 * RATE), np.float32), fall])
+    if kind == "obstacle":
+        beep = tone(1100.0, 0.05, "beep")
+        return np.concatenate([beep, gap, beep])
     a, b = (520.0, 780.0) if step_m >= 0 else (780.0, 520.0)
-    return np.concatenate([tone(a, 0.12), np.zeros(int(0.03 * RATE), np.float32), tone(b, 0.12)])
+    return np.concatenate([tone(a, 0.12), gap, tone(b, 0.12)])
 
 
 @lru_cache(maxsize=256)

@@ -1,8 +1,9 @@
 """From cues and scenes to what the pedestrian hears and feels, one profile's way.
 
 `CueRenderer.cue()` renders one cue: the haptic pattern (when the profile uses haptics), an
-earcon for curbs and drop-offs (when it uses sound) and the spoken text (when it uses speech;
-after the earcon so both are heard). `CueRenderer.frame()` is the continuous sonification: a
+earcon for every safety cue (curb, drop-off, stop, lost, obstacle; whenever the profile uses
+sound or speech, so a warning is heard even where no speech engine works) and the spoken text
+(when it uses speech; after the earcon so both are heard). `CueRenderer.frame()` is the continuous sonification: a
 short path tone panned to the walkable bearing, higher and more frequent as the free distance
 shrinks, or an obstacle beep whose rate rises with proximity. The same renderer serves the
 offline tuning tool (`assist profile try`) and the live loop; in the live loop speech is
@@ -24,7 +25,9 @@ from feedback.profile import FeedbackProfile
 from feedback.scheduler import Cue
 
 HAPTIC_MOTORS = 8  # a belt of 8 motors, motor 0 ahead
-EARCON_LEAD_S = 0.3  # speech follows a curb or drop-off earcon by this much
+EARCON_LEAD_S = 0.3  # speech follows an earcon by this much
+# Cues that carry an earcon: every one a walker must not miss.
+SAFETY_KINDS = ("curb", "dropoff", "stop", "lost", "obstacle")
 
 
 class CueRenderer:
@@ -57,10 +60,12 @@ class CueRenderer:
         if haptics is not None:
             for pulse in pulses_for(c, self.motors, p.haptic_intensity):
                 haptics.send(pulse)
-        earcon_played = p.modalities.sound and c.kind in ("curb", "dropoff")
+        audible = p.modalities.sound or p.modalities.speech
+        earcon_played = audible and c.kind in SAFETY_KINDS
         if earcon_played:
             step = -1.0 if c.kind == "dropoff" else 1.0
-            self.sounds.add_mono(t_s, earcon(c.kind, step), c.bearing_deg, 0.0)
+            bearing = c.bearing_deg if c.kind != "lost" else None
+            self.sounds.add_mono(t_s, earcon(c.kind, step), bearing, 0.0)
         # out now: a pulse, an earcon, or nothing more to come (a silent profile)
         out_now = haptics is not None or earcon_played or not p.modalities.speech
         if out_now and self.on_output is not None:

@@ -107,3 +107,41 @@ def test_profile_new_and_diff(tmp_path: Path, small_walk: Path, capsys) -> None:
         )
         == 2
     )
+
+
+@pytest.mark.parametrize("kind", ["stop", "lost", "obstacle", "curb", "dropoff"])
+def test_every_safety_cue_is_heard_without_a_speech_engine(
+    kind: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A speech-only profile on a machine where speech fails: the safety cues still sound."""
+    import dataclasses
+
+    import feedback.audio
+    from feedback.audio import SpeechUnavailable
+    from feedback.profile import load_feedback_profile
+    from feedback.render import CueRenderer
+    from feedback.scheduler import Cue
+
+    def no_speech(*_args: object) -> np.ndarray:
+        raise SpeechUnavailable("no speech engine here")
+
+    monkeypatch.setattr(feedback.audio, "speech", no_speech)
+    p = load_feedback_profile("default")
+    p = dataclasses.replace(
+        p, modalities=dataclasses.replace(p.modalities, sound=False, speech=True)
+    )
+    mixer = Mixer(p.volume_db, p.balance)
+    heard: list[Cue] = []
+    r = CueRenderer(p, mixer, on_output=heard.append)
+    cue = Cue(0.0, 0, kind, 10.0, 1.5, kind, 0)
+    r.cue(cue, 0.0)
+    mix = mixer.render(1.5)
+    assert np.abs(mix).max() > 0.05, f"{kind} is silent without speech"
+    assert heard == [cue]  # its earcon went out at once
+    assert mixer.notices == ["no speech engine here"]
+
+
+def test_the_safety_earcons_differ() -> None:
+    sounds = {k: earcon(k) for k in ("stop", "lost", "obstacle", "curb", "dropoff")}
+    lengths = {k: len(v) for k, v in sounds.items()}
+    assert len(set(lengths.values())) == len(lengths)  # five distinct patterns
