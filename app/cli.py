@@ -245,6 +245,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     from feedback.haptics import open_haptics
 
     haptics = None
+    m = profile.modalities
+    live_camera = args.camera not in ("replay", "synthetic")
+    if live_camera and m.haptics and not (m.sound or m.speech) and not args.haptics:
+        raise ConfigError(
+            f"profile '{profile.name}' only vibrates and no --haptics device is given, so nothing "
+            "would reach the walker; give --haptics serial:PORT or belt, or a profile with sound"
+        )
     if args.haptics:
         try:  # a device asked for and missing is an error now, like a camera, not mid-walk
             haptics = open_haptics(args.haptics)

@@ -1,4 +1,4 @@
-"""Nothing recorded is lost: no command overwrites a walk or an earlier run's outputs silently."""
+"""Fail-safe: nothing recorded is lost, and a walk never starts that would reach nobody."""
 
 import shutil
 from pathlib import Path
@@ -69,3 +69,11 @@ def test_an_empty_walk_is_one_clear_error(tmp_path: Path, capsys) -> None:  # ty
     assert main(["profile", "try", str(empty), "--out", str(tmp_path / "o"), "-q"]) == 2
     err = capsys.readouterr().err
     assert "has no frames" in err and "Traceback" not in err
+
+
+def test_a_live_walk_that_would_reach_nobody_does_not_start(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    args = ["run", "--camera", "glasses", "--profile", "haptic-only", "--out", str(tmp_path)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "only vibrates and no --haptics device is given" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "cues.jsonl").exists()
