@@ -32,6 +32,30 @@ USER_ERRORS: tuple[type[Exception], ...] = (
 SAMPLE_WALK = Path(__file__).resolve().parents[1] / "config" / "walks" / "sample"
 
 
+def _ranged(kind: type, low: float, high: float, what: str) -> Callable[[str], float]:
+    """An argparse type: a number of `kind` within [low, high], else a one-line error."""
+
+    def parse(text: str) -> float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got '{text}'") from None
+        if not (low <= value <= high) or value != value:  # NaN fails both ways
+            raise argparse.ArgumentTypeError(
+                f"expected {what} from {low:g} to {high:g}, got {text}"
+            )
+        return value
+
+    return parse
+
+
+_count = _ranged(int, 1, 10**7, "a whole number")
+_threads = _ranged(int, 1, 256, "a number of threads")
+_rate = _ranged(float, 0.1, 1000.0, "a frame rate in Hz")
+_duration = _ranged(float, 0.01, 10**6, "a duration in seconds")
+MAX_SIDE = 8192  # pixels: larger sizes are a typo, not a camera
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -41,6 +65,10 @@ def _size(text: str) -> tuple[int, int]:
         ) from None
     if w < 16 or h < 16:
         raise argparse.ArgumentTypeError(f"size {text} is too small (at least 16x16)")
+    if w > MAX_SIDE or h > MAX_SIDE:
+        raise argparse.ArgumentTypeError(
+            f"size {text} is too large (at most {MAX_SIDE}x{MAX_SIDE})"
+        )
     return w, h
 
 
@@ -720,7 +748,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--fast", action="store_true", help="replay/synthetic: as fast as the pipeline goes"
     )
     p.add_argument("--show", action="store_true", help="a window for a sighted helper")
-    p.add_argument("--frames", type=int, help="stop after this many frames")
+    p.add_argument("--frames", type=_count, help="stop after this many frames")
     p.add_argument("--loop", action="store_true", help="replay: start again at the end")
     p.add_argument("--no-video", action="store_true", help="skip overlay.mp4")
     p.add_argument(
@@ -747,13 +775,13 @@ def build_parser() -> argparse.ArgumentParser:
         "synth", help="render a synthetic street walk with ground truth into a walk folder"
     )
     p.add_argument("--camera", default="d435", help="camera profile (config/cameras) [d435]")
-    p.add_argument("--frames", type=int, default=300, help="number of frames [300]")
+    p.add_argument("--frames", type=_count, default=300, help="number of frames [300]")
     p.add_argument("--seed", type=int, default=0, help="world, route and sensor seed [0]")
     p.add_argument("--out", required=True, help="walk folder to create")
     p.add_argument(
         "--size", type=_size, help="render size WIDTHxHEIGHT [the profile's stream size]"
     )
-    p.add_argument("--fps", type=float, help="frame rate [the profile's]")
+    p.add_argument("--fps", type=_rate, help="frame rate [the profile's]")
     p.add_argument(
         "--ideal", action="store_true", help="exact depth: no noise, holes or range limits"
     )
@@ -775,7 +803,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", required=True, help="output .mp4/.avi (every frame) or .png/.jpg (a sheet)"
     )
-    p.add_argument("--rows", type=int, default=6, help="frames on a contact sheet [6]")
+    p.add_argument("--rows", type=_count, default=6, help="frames on a contact sheet [6]")
     p.set_defaults(fn=cmd_walk_view)
     p = wsub.add_parser(
         "export", help="write a walk as rosbag2 with MCAP storage (Foxglove, Rerun)"
@@ -809,8 +837,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--device", default="0", help="glasses: UVC device index or path, or a video file [0]"
     )
-    p.add_argument("--frames", type=int, help="stop after this many frames")
-    p.add_argument("--seconds", type=float, help="stop after this many seconds")
+    p.add_argument("--frames", type=_count, help="stop after this many frames")
+    p.add_argument("--seconds", type=_duration, help="stop after this many seconds")
     p.add_argument(
         "--fast",
         action="store_true",
@@ -851,14 +879,19 @@ def build_parser() -> argparse.ArgumentParser:
         choices=(1, 2, 4, 8),
         help="store at 1/STRIDE resolution [4]",
     )
-    p.add_argument("--temperature", type=float, default=1.0, help="softmax temperature [1]")
+    p.add_argument(
+        "--temperature",
+        type=_ranged(float, 0.1, 20.0, "a temperature"),
+        default=1.0,
+        help="softmax temperature [1]",
+    )
     p.add_argument(
         "--confident",
-        type=float,
+        type=_ranged(float, 0.0, 1.0, "a probability"),
         default=0.8,
         help="teacher probability that fills pixels without ground truth [0.8]",
     )
-    p.add_argument("--threads", type=int, help="onnxruntime threads [all cores]")
+    p.add_argument("--threads", type=_threads, help="onnxruntime threads [all cores]")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_teach)
 
@@ -887,13 +920,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="KIND:ROOT[:SPLIT], e.g. camvid:../shared/data/camvid:val or walks:DIR",
     )
     p.add_argument(
-        "--frames", type=int, default=150, help="paper: frames rendered per camera [150]"
+        "--frames", type=_count, default=150, help="paper: frames rendered per camera [150]"
     )
     p.add_argument(
         "--out", default="assist-out/study", help="paper: report folder [assist-out/study]"
     )
     p.add_argument("--json", help="data/robustness: write the metrics as JSON")
-    p.add_argument("--threads", type=int, help="onnxruntime threads [all cores]")
+    p.add_argument("--threads", type=_threads, help="onnxruntime threads [all cores]")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(fn=cmd_eval)
 
@@ -910,7 +943,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--model", help="ONNX model for the masks [the walk's labels, else the default model]"
     )
-    p.add_argument("--frames", type=int, help="only the first N frames")
+    p.add_argument("--frames", type=_count, help="only the first N frames")
     p.add_argument(
         "--play", action="store_true", help="then play audio.wav on the sound card (if any)"
     )
@@ -923,7 +956,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", default="assist-out/profile-diff", help="output folder [assist-out/profile-diff]"
     )
-    p.add_argument("--frames", type=int, help="only the first N frames")
+    p.add_argument("--frames", type=_count, help="only the first N frames")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_profile_diff)
     p = psub.add_parser("new", help="start a personal profile from a preset")
@@ -934,7 +967,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("models", help="the segmentation models with parameters and GMACs")
     p.add_argument(
-        "--classes", type=int, default=28, help="output classes [28, the paper's Vistas set]"
+        "--classes",
+        type=_ranged(int, 1, 255, "a class count"),
+        default=28,
+        help="output classes [28, the paper's Vistas set]",
     )
     p.add_argument("--size", type=_size, default=(320, 240), help="input size for GMACs [320x240]")
     p.set_defaults(fn=cmd_models)
@@ -952,7 +988,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--calibration", nargs="+", help="--int8: image files or folders to calibrate on"
     )
     p.add_argument(
-        "--calibration-images", type=int, default=32, help="--int8: at most this many images [32]"
+        "--calibration-images",
+        type=_count,
+        default=32,
+        help="--int8: at most this many images [32]",
     )
     p.set_defaults(fn=cmd_export)
 
@@ -962,7 +1001,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("inputs", nargs="+", help="image files or folders of images")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--model", help="ONNX model [config/models/default.onnx]")
-    p.add_argument("--threads", type=int, help="onnxruntime threads [all cores]")
+    p.add_argument("--threads", type=_threads, help="onnxruntime threads [all cores]")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_segment)
 
@@ -985,12 +1024,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--threads",
-        type=int,
+        type=_threads,
         help="models and feedback suites: threads for torch and onnxruntime [all cores]",
     )
     p.add_argument(
         "--frames",
-        type=int,
+        type=_count,
         help="synth: frames timed per case [40]; feedback: frames per walk [300]; "
         "live: frames of the memory run [10000]",
     )
@@ -1005,7 +1044,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="feedback suite: masks from the walks' ground truth or from --model's output [truth]",
     )
     p.add_argument(
-        "--reps", type=int, default=3, help="live suite: alternating model/pipeline runs [3]"
+        "--reps", type=_count, default=3, help="live suite: alternating model/pipeline runs [3]"
     )
     p.add_argument("--seeds", nargs="+", type=int, help="feedback suite: walk seeds [11 12 13]")
     p.add_argument(

@@ -3,6 +3,8 @@
 import shutil
 from pathlib import Path
 
+import pytest
+
 from app.cli import SAMPLE_WALK, main
 from devices.walk import CameraInfo, WalkWriter
 
@@ -77,3 +79,23 @@ def test_a_live_walk_that_would_reach_nobody_does_not_start(tmp_path: Path, caps
     err = capsys.readouterr().err
     assert "only vibrates and no --haptics device is given" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "cues.jsonl").exists()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run", "--frames", "-5"],
+        ["run", "--frames", "0"],
+        ["synth", "--camera", "d435", "--fps", "-15", "--out", "x"],
+        ["synth", "--camera", "d435", "--fps", "nan", "--out", "x"],
+        ["synth", "--camera", "d435", "--size", "100000x100000", "--out", "x"],
+        ["segment", "x.png", "--out", "o", "--threads", "0"],
+        ["record", "--camera", "synthetic", "--out", "x", "--seconds", "-1"],
+    ],
+)
+def test_numeric_options_out_of_range_are_one_line_errors(args: list[str], capsys) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("assist") and "error: argument" in err[-1] and "Traceback" not in err
