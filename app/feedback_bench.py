@@ -200,6 +200,7 @@ def run(
         "model": None if segmenter is None else str(segmenter.path),
         "model_ms_per_frame_median": statistics.median(model_ms) if model_ms else None,
         "walks": len(results),
+        "seeds": list(seeds),
         "frames_per_walk": frames,
         "size": list(size),
         "feedback_profile": feedback_profile,

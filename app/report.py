@@ -213,6 +213,10 @@ def report(results: Path = RESULTS) -> str:
     lines.append("")
     lines.append("From `docs/results/` (`assist bench --report`), each file written by:")
     for name, cmd in COMMANDS.items():
+        data = cache.get(name)
+        if isinstance(data, dict) and "seeds" in data:  # the feedback runs say what they ran
+            seeds = " ".join(str(s) for s in data["seeds"])
+            cmd = cmd.replace("8 13 14 15 25", seeds).replace("450", str(data["frames_per_walk"]))
         lines.append(f"- `{name}`: `{cmd}`")
     return "\n".join(lines)
 

@@ -72,19 +72,53 @@ def from_dict(cls: type[T], data: Any, source: str, path: str = "") -> T:
     return cls(**kwargs)
 
 
-def load_yaml(path: Path | str, cls: type[T]) -> T:
-    """Read a YAML file into dataclass `cls`; errors name the file."""
+MAX_YAML_ALIASES = 100  # a config needs a few; a billion-laughs file has thousands
+MAX_YAML_BYTES = 4 * 1024 * 1024
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """SafeLoader that refuses more than MAX_YAML_ALIASES aliases (a YAML 'alias bomb' nests
+    references that expand exponentially once the data is walked or dumped)."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            self.aliases_seen = getattr(self, "aliases_seen", 0) + 1
+            if self.aliases_seen > MAX_YAML_ALIASES:
+                raise yaml.YAMLError(f"more than {MAX_YAML_ALIASES} aliases")
+        return super().compose_node(parent, index)
+
+
+def read_yaml(path: Path | str, error: type[Exception] = ConfigError) -> Any:
+    """Parse a YAML file safely; every way it can be unreadable is one `error` naming the file
+    (missing, a folder, not UTF-8 text, too large, not valid YAML, too many aliases)."""
     path = Path(path)
     try:
+        if path.stat().st_size > MAX_YAML_BYTES:
+            raise error(
+                f"{path}: larger than {MAX_YAML_BYTES // 1024 // 1024} MiB; not a config file"
+            )
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
+        raise error(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a folder, expected a YAML file") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a text file (expected UTF-8 YAML)") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.load(text, Loader=_BoundedLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ConfigError(f"{path}: not valid YAML{line}: {getattr(exc, 'problem', exc)}") from None
+        raise error(
+            f"{path}: not valid YAML{line}: {getattr(exc, 'problem', None) or exc}"
+        ) from None
+
+
+def load_yaml(path: Path | str, cls: type[T]) -> T:
+    """Read a YAML file into dataclass `cls`; errors name the file."""
+    data = read_yaml(path)
     return from_dict(cls, data if data is not None else {}, str(path))
 
 

@@ -29,7 +29,7 @@ import numpy as np
 import yaml
 
 from devices.frame import Frame, FrameError, Imu, Intrinsics, depth_to_mm, mm_to_depth
-from devices.schema import ConfigError, from_dict, spec, to_dict
+from devices.schema import ConfigError, from_dict, read_yaml, spec, to_dict
 
 FORMAT = "assist-walk/1"
 TIMESTAMPS_HEADER = ["index", "t_ns"]
@@ -301,12 +301,7 @@ class Walk:
         meta_path = path / "walk.yaml"
         if not meta_path.exists():
             raise WalkError(f"{meta_path}: missing; is {path} a walk folder (assist-walk/1)?")
-        try:
-            raw = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
-        except yaml.YAMLError as exc:
-            raise WalkError(
-                f"{meta_path}: not valid YAML: {getattr(exc, 'problem', exc)}"
-            ) from None
+        raw = read_yaml(meta_path, WalkError)
         try:
             meta = from_dict(WalkMeta, raw, str(meta_path))
         except ConfigError as exc:

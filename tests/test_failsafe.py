@@ -99,3 +99,53 @@ def test_numeric_options_out_of_range_are_one_line_errors(args: list[str], capsy
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("assist") and "error: argument" in err[-1] and "Traceback" not in err
+
+
+BOMB = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n"
+    for i in range(20)
+)
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        (b"\xff\xfe\x00binary", "not a text file"),
+        (None, "is a folder"),
+        (BOMB.encode(), "more than 100 aliases"),
+    ],
+)
+def test_bad_yaml_is_one_line_naming_the_file(
+    tmp_path: Path, capsys, content: bytes | None, problem: str
+) -> None:  # type: ignore[no-untyped-def]
+    profile = tmp_path / "anna.yaml"
+    if content is None:
+        profile.mkdir()
+    else:
+        profile.write_bytes(content)
+    walk = tmp_path / "walk"
+    shutil.copytree(SAMPLE_WALK, walk)
+    meta = walk / "walk.yaml"
+    meta.unlink()
+    if content is None:
+        meta.mkdir()
+    else:
+        meta.write_bytes(content)
+    assert (
+        main(
+            [
+                "profile",
+                "try",
+                str(SAMPLE_WALK),
+                "--profile",
+                str(profile),
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
+    assert main(["walk", "info", str(walk), "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(problem in line for line in err), err
+    assert str(profile) in err[0] and str(meta) in err[1]

@@ -7,7 +7,8 @@
 # The loss is the paper's focal loss on the ground truth (CamVid, synthetic walks; pixels they
 # leave unlabelled take the teacher's class where it is confident) plus a soft-label term to the
 # teacher's probabilities. bf16 autocast with channels-last: a training step of this model at
-# 320x240, batch 16, took 2.0 s against 3.0 s in fp32 on these 2 cores.
+# 320x240, batch 16, took 2.0 s against 3.0 s in fp32 on these 2 cores. 2 encoder epochs and
+# 14 full ones of 800 crops: about 70 minutes on the 2 cores.
 model: erfpsp-seq
 label_set: assist
 width: 320
@@ -44,8 +45,8 @@ augment: {flip: true, scale: true, rotate: true, color: true, hue: true, sharpne
 loss: {kind: focal, gamma: 2.0}
 optim:
   lr: 1.0e-3
-  lr_decay: 0.93
+  lr_decay: 0.85
   weight_decay: 2.0e-4
 stages:
-  - {name: encoder, epochs: 3}
-  - {name: full, epochs: 20}
+  - {name: encoder, epochs: 2}
+  - {name: full, epochs: 14}
