@@ -57,8 +57,9 @@ class IntrinsicsMeta:
     height: int = spec(range=(1, 16384), unit="px")
     fx: float = spec(range=(1e-3, 1e6), unit="px")
     fy: float = spec(range=(1e-3, 1e6), unit="px")
-    cx: float = spec(unit="px")
-    cy: float = spec(unit="px")
+    # The principal point: finite, within a generous margin of the image (NaN is refused).
+    cx: float = spec(range=(-16384.0, 32768.0), unit="px")
+    cy: float = spec(range=(-16384.0, 32768.0), unit="px")
 
     @classmethod
     def of(cls, i: Intrinsics) -> IntrinsicsMeta:
@@ -358,7 +359,17 @@ class Walk:
         for k, row in enumerate(rows):
             if int(row[0]) != k:
                 raise WalkError(f"{path}: line {k + 2}: index {int(row[0])}, expected {k}")
-            out.append(int(row[1]))
+            if not (math.isfinite(row[1]) and 0 <= row[1] < 2**63):
+                raise WalkError(
+                    f"{path}: line {k + 2}: t_ns {row[1]:g} is out of range; expected 0 to 2^63 ns"
+                )
+            t = int(row[1])
+            if out and t <= out[-1]:
+                raise WalkError(
+                    f"{path}: line {k + 2}: t_ns {t} is not after the previous frame's {out[-1]}; "
+                    "timestamps must increase"
+                )
+            out.append(t)
         return out
 
     def __len__(self) -> int:

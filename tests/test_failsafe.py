@@ -149,3 +149,43 @@ def test_bad_yaml_is_one_line_naming_the_file(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(problem in line for line in err), err
     assert str(profile) in err[0] and str(meta) in err[1]
+
+
+def _row(k: int, value: str) -> object:
+    """A timestamps.csv edit: frame k's t_ns becomes `value`."""
+    return lambda text: text.replace(
+        f"\n{k},{text.splitlines()[k + 1].split(',')[1]}\n", f"\n{k},{value}\n", 1
+    )
+
+
+@pytest.mark.parametrize(
+    ("edit", "problem"),
+    [
+        (_row(1, "-5"), "t_ns -5 is out of range"),
+        (_row(1, "nan"), "t_ns nan is out of range"),
+        (_row(2, "1" + "0" * 30), "is out of range"),
+        (_row(2, "66666667"), "timestamps must increase"),
+    ],
+)
+def test_bad_timestamps_are_one_line_naming_the_row(
+    tmp_path: Path, capsys, edit, problem: str
+) -> None:  # type: ignore[no-untyped-def]
+    walk = tmp_path / "walk"
+    shutil.copytree(SAMPLE_WALK, walk)
+    ts = walk / "timestamps.csv"
+    ts.write_text(edit(ts.read_text()))
+    assert main(["walk", "info", str(walk)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "timestamps.csv: line" in err[0] and problem in err[0], err
+
+
+def test_a_nan_principal_point_is_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    walk = tmp_path / "walk"
+    shutil.copytree(SAMPLE_WALK, walk)
+    meta = walk / "walk.yaml"
+    text = meta.read_text()
+    import re
+
+    meta.write_text(re.sub(r"cx: [0-9.]+", "cx: .nan", text, count=1))
+    assert main(["walk", "info", str(walk)]) == 2
+    assert "'intrinsics.cx' = nan px is out of range" in capsys.readouterr().err
