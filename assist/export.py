@@ -59,17 +59,21 @@ def save_checkpoint(path: Path | str, model: nn.Module, meta: ModelMeta, **state
     )
 
 
+def torch_load(path: Path, error: type[Exception], what: str) -> Any:
+    """torch.load, safely (weights_only: tensors and plain values, never pickled code); a
+    missing or unreadable file is one `error` naming it as `what`."""
+    if not path.is_file():
+        raise error(f"{path}: {what} not found")
+    try:
+        return torch.load(str(path), map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for bad files
+        raise error(f"{path}: not a readable {what} ({type(exc).__name__})") from None
+
+
 def load_checkpoint(path: Path | str) -> Checkpoint:
     """Load safely (weights_only): tensors and plain values only, never pickled code."""
     path = Path(path)
-    if not path.exists():
-        raise ModelError(f"{path}: checkpoint not found")
-    try:
-        raw = torch.load(str(path), map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for bad files
-        raise ModelError(
-            f"{path}: not a readable torch checkpoint ({type(exc).__name__})"
-        ) from None
+    raw = torch_load(path, ModelError, "torch checkpoint")
     if not isinstance(raw, dict) or raw.get("format") != CHECKPOINT_FORMAT:
         raise ModelError(f"{path}: not an assist checkpoint (expected format {CHECKPOINT_FORMAT})")
     labels = load_label_set(raw["label_set"])

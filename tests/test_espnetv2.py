@@ -52,7 +52,7 @@ def test_mismatched_weights_are_one_clear_error() -> None:
     model = create_model("espnetv2-s2", len(LABELS.classes))
     with pytest.raises(PretrainedError, match=r"espnetv2_s_1.0_city_1024x512.pth.*shape"):
         load_pretrained(model, WEIGHTS / "espnetv2_s_1.0_city_1024x512.pth", LABELS)
-    with pytest.raises(PretrainedError, match="weight file not found"):
+    with pytest.raises(PretrainedError, match=r"missing\.pth: torch state dict not found"):
         load_pretrained(model, WEIGHTS / "missing.pth", LABELS)
 
 

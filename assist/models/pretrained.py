@@ -70,15 +70,9 @@ def channel_sources(
 
 def read_state_dict(path: Path | str) -> dict[str, torch.Tensor]:
     """A plain state dict of tensors, loaded safely (weights_only)."""
-    path = Path(path)
-    if not path.is_file():
-        raise PretrainedError(f"{path}: weight file not found")
-    try:
-        raw = torch.load(str(path), map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for bad files
-        raise PretrainedError(
-            f"{path}: not a readable torch state dict ({type(exc).__name__})"
-        ) from None
+    from assist.export import torch_load
+
+    raw = torch_load(Path(path), PretrainedError, "torch state dict")
     if isinstance(raw, dict) and "state_dict" in raw and isinstance(raw["state_dict"], dict):
         raw = raw["state_dict"]
     if not isinstance(raw, dict) or not all(isinstance(v, torch.Tensor) for v in raw.values()):
