@@ -81,7 +81,7 @@ def cmd_cameras(args: argparse.Namespace) -> int:
         print(f"  {name:<10} {entry.summary}")
         try:
             devices = entry.load().list_devices()
-        except CameraError as exc:
+        except Exception as exc:  # an SDK's own error while enumerating: say it, list the rest
             print(f"             (cannot list devices: {exc})")
             continue
         for d in devices:

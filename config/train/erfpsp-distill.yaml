@@ -8,7 +8,7 @@
 # leave unlabelled take the teacher's class where it is confident) plus a soft-label term to the
 # teacher's probabilities. bf16 autocast with channels-last: a training step of this model at
 # 320x240, batch 16, took 2.0 s against 3.0 s in fp32 on these 2 cores. 2 encoder epochs and
-# 14 full ones of 800 crops: about 70 minutes on the 2 cores.
+# 11 full ones of 800 crops: about 60 minutes on the 2 cores.
 model: erfpsp-seq
 label_set: assist
 width: 320
@@ -49,4 +49,4 @@ optim:
   weight_decay: 2.0e-4
 stages:
   - {name: encoder, epochs: 2}
-  - {name: full, epochs: 14}
+  - {name: full, epochs: 11}
