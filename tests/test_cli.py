@@ -29,6 +29,19 @@ def test_cameras_lists_backends_sdks_and_profiles(capsys) -> None:  # type: igno
     assert "glasses" in out and "oakd" in out
 
 
+def test_cameras_survives_an_sdk_that_fails_to_enumerate(monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    from devices.oak import OakCamera
+
+    def fails() -> list[object]:
+        raise RuntimeError("Couldn't retrieve all connected devices - status 12")
+
+    monkeypatch.setattr(OakCamera, "list_devices", staticmethod(fails))
+    assert main(["cameras"]) == 0
+    out = capsys.readouterr().out
+    assert "(cannot list devices: Couldn't retrieve all connected devices - status 12)" in out
+    assert "synthetic" in out and "camera profiles" in out  # the rest is still listed
+
+
 def test_synth_info_view(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     walk = tmp_path / "w"
     assert (
