@@ -15,8 +15,8 @@ width: 320
 height: 240
 crop_width: 320
 crop_height: 240
-# Crops are cut from images homogenised to 1.5 x 320x240 and rescaled by U[0.5, 1]: scales
-# from 0.75x to 1.5x the deployed view.
+# Crops are cut from images homogenised to 1.5 x 320x240 and rescaled by U[0.5, 1] (never below
+# the crop size): scales from 1.0x to 1.5x the deployed view.
 base_scale: 1.5
 batch_size: 16
 samples_per_epoch: 800
