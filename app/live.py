@@ -23,10 +23,10 @@ Threads joined by bounded queues:
   disconnected, model failing, depth missing), or for the model's own limit while the model is
   only slow (1.0-1.3 s, from its recent calls), it says so with a `lost` cue naming the cause,
   then `perception back` when scenes return. Rendering a cue never waits on its logging: an
-  output file that cannot be written stops that output only, said once. A camera read blocked for 2 s (an
-  open for 20 s) is abandoned and the camera reopened from a new capture thread; a model call
-  blocked for 3 s and ten times its median (a load for 20 s) likewise, the model loaded again
-  in a new segment thread; at most 3 abandoned calls per stage may still be blocked. A lost
+  output file that cannot be written stops that output only, said once. A camera read blocked
+  for 2 s (an open for 20 s) is abandoned and the camera reopened from a new capture thread; a
+  model call blocked for 3 s and ten times its median (a load for 20 s) likewise, the model
+  loaded again in a new segment thread; at most 3 abandoned calls per stage may still be blocked. A lost
   audio device is announced the same way (on haptics and in the log) and reopened with
   backoff. A live haptic device (`RunOptions.haptics`, `--haptics`) gets each pulse at its
   time from its own thread; one that
