@@ -7,6 +7,7 @@ a full queue (the disk cannot keep up) drops the frame and counts it; the count 
 
 from __future__ import annotations
 
+import errno
 import queue
 import threading
 import time
@@ -17,7 +18,7 @@ from tqdm import tqdm
 
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame
-from devices.walk import CameraInfo, WalkWriter
+from devices.walk import CameraInfo, WalkError, WalkWriter
 
 
 @dataclass
@@ -70,6 +71,17 @@ def record(
 
     thread = threading.Thread(target=writer_loop, name="walk-writer", daemon=True)
     thread.start()
+
+    def put(item: Frame | None) -> bool:
+        """Hand `item` to the writer, waiting while its queue is full, unless it has died."""
+        while True:
+            try:
+                q.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                if errors or not thread.is_alive():
+                    return False
+
     t0 = time.monotonic()
     bar = tqdm(total=frames, desc=f"record {out.name}", unit="frame", disable=not progress)
     frame: Frame | None = first
@@ -78,8 +90,8 @@ def record(
             try:
                 if drop_when_full:
                     q.put_nowait(frame)
-                else:
-                    q.put(frame)
+                elif not put(frame):
+                    break
                 stats.frames += 1
             except queue.Full:
                 stats.dropped += 1
@@ -96,9 +108,16 @@ def record(
         pass
     finally:
         bar.close()
-        q.put(None)
+        put(None)
         thread.join()
         stats.seconds = time.monotonic() - t0
     if errors:
-        raise errors[0]
+        exc = errors[0]
+        if isinstance(exc, OSError):  # a full disk, a lost drive: the frames before it stay
+            why = "disk full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
+            raise WalkError(
+                f"{out}: recording stopped: {why}; the frames written before it are kept "
+                f"(assist walk info {out})"
+            ) from None
+        raise exc
     return stats

@@ -189,3 +189,28 @@ def test_a_nan_principal_point_is_refused(tmp_path: Path, capsys) -> None:  # ty
     meta.write_text(re.sub(r"cx: [0-9.]+", "cx: .nan", text, count=1))
     assert main(["walk", "info", str(walk)]) == 2
     assert "'intrinsics.cx' = nan px is out of range" in capsys.readouterr().err
+
+
+def test_record_on_a_full_disk_says_so_and_keeps_what_it_wrote(
+    tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch
+) -> None:  # type: ignore[no-untyped-def]
+    import errno
+
+    from devices.walk import Walk
+
+    real = WalkWriter.write
+    written = {"n": 0}
+
+    def write(self: WalkWriter, frame: object) -> None:
+        if written["n"] >= 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        written["n"] += 1
+        real(self, frame)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(WalkWriter, "write", write)
+    out = tmp_path / "walk"
+    args = ["record", "--camera", "synthetic", "--frames", "12", "--out", str(out), "-q"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "recording stopped: disk full" in err[0], err
+    assert len(Walk.open(out)) == 3  # the frames before the full disk are kept and readable
