@@ -699,7 +699,8 @@ class LiveLoop:
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
                     stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
-                if now - stalled_since >= self._stall_limit_s(now) and not new:
+                waiting = len(self.fb_q) > 0  # a result just came: plan it before judging
+                if now - stalled_since >= self._stall_limit_s(now) and not new and not waiting:
                     t_tick = (
                         now - self._t_start
                         if not o.fast
