@@ -26,13 +26,21 @@ class NativeLibrary:
     # pip package that bundles a copy, and the Debian package of the system copy.
     wheel: str
     debian: str
+    # Folders the system copy needs beside it (voice data); where none exists, the wheel's
+    # environment is applied even when a library of that SONAME is already loaded.
+    system_data: tuple[str, ...] = ()
 
     def hint(self) -> str:
         return f"pip install {self.wheel}, or apt install {self.debian}"
 
 
 LIBUSB = NativeLibrary("libusb-1.0.so.0", "libusb-package", "libusb-1.0-0")
-ESPEAK_NG = NativeLibrary("libespeak-ng.so.1", "espeakng-loader", "libespeak-ng1")
+ESPEAK_NG = NativeLibrary(
+    "libespeak-ng.so.1",
+    "espeakng-loader",
+    "libespeak-ng1",
+    ("/usr/share/espeak-ng-data", "/usr/lib/x86_64-linux-gnu/espeak-ng-data"),
+)
 
 
 def _load_system(lib: NativeLibrary) -> bool:
@@ -64,6 +72,12 @@ def ensure(lib: NativeLibrary) -> str:
     """Make `lib` loadable under its SONAME; returns where it came from: "system", the wheel's
     name, or "missing" (the caller's own import then fails with its usual error)."""
     if _load_system(lib):
+        if not lib.system_data or any(os.path.isdir(d) for d in lib.system_data):
+            return "system"
+        bundled = _bundled_path(lib)  # loaded by name, but only the wheel has its data
+        if bundled is not None:
+            for key, value in bundled[1].items():
+                os.environ.setdefault(key, value)
         return "system"
     bundled = _bundled_path(lib)
     if bundled is None:
