@@ -1,7 +1,8 @@
 """`assist bench`: measured numbers, never timed unit tests.
 
 Suite `models` (default): every segmentation model x resolution x backend; see assist/bench.py.
-Suite `synth`: frames/s of the synthetic camera (world render + camera and depth models, i.e.
+Suite `stereo`: the side-by-side stereo backend's depth error, coverage and time; see
+app/stereo_bench.py. Suite `synth`: frames/s of the synthetic camera (world render + camera and depth models, i.e.
 what `assist synth` does per frame, without disk writes) at 320x240 and 640x480, pinned to
 one CPU core so the figure is per core.
 """
@@ -85,6 +86,8 @@ def run_bench(args: argparse.Namespace) -> int:
         return run_feedback_suite(args)
     if args.suite == "live":
         return run_live_suite(args)
+    if args.suite == "stereo":
+        return run_stereo_suite(args)
     where = _pin_one_core()
     frames = args.frames or 40
     print(f"assist bench --suite {args.suite}: {where}, {frames} frames per case")
@@ -113,6 +116,10 @@ def run_models_suite(args: argparse.Namespace) -> int:
     )
 
 
+#: Camera profiles that a side-by-side stereo backend serves (devices/sbs.py): the ZED family.
+STEREO_PROFILES = ("zedmini", "prgbd")
+
+
 def run_feedback_suite(args: argparse.Namespace) -> int:
     from app.feedback_bench import run
     from devices.profiles import profile_names
@@ -125,35 +132,71 @@ def run_feedback_suite(args: argparse.Namespace) -> int:
         from assist.runtime import Segmenter
 
         segmenter = Segmenter(args.model or default_model(), threads=args.threads)
-    res = run(seeds, profile_names(), frames, (320, 240), args.profile, segmenter=segmenter)
+    stereo = args.depth == "stereo"
+    profiles = list(STEREO_PROFILES) if stereo else profile_names()
+    size = (320, 240)
+    if stereo:  # the size the stereo backend delivers (the ZED profiles are all 16:9)
+        from devices.profiles import load_profile
+
+        cp = load_profile(profiles[0])
+        size = (cp.stereo.width, round(cp.stereo.width * cp.height / cp.width / 2) * 2)
+    res = run(seeds, profiles, frames, size, args.profile, segmenter=segmenter, stereo=stereo)
     masks = (
         "ground-truth masks"
         if segmenter is None
         else f"masks of {segmenter.path} ({segmenter.meta.model}, "
         f"{res['model_ms_per_frame_median']:.1f} ms per frame median)"
     )
+    which = "the ZED profiles" if stereo else "every camera profile"
     print(
-        f"assist bench --suite feedback: {res['walks']} synthetic walks ({len(seeds)} seeds x every camera "
-        f"profile, {frames} frames each, 320x240), profile '{args.profile}', {masks}"
+        f"assist bench --suite feedback: {res['walks']} synthetic walks ({len(seeds)} seeds x {which}, "
+        f"{frames} frames each, {size[0]}x{size[1]}), profile '{args.profile}', {masks}, depth: {res['depth']}"
     )
+    rows = [("", res)]
+    if stereo:  # the same walks with the camera's depth model, for comparison
+        base = run(seeds, profiles, frames, size, args.profile, segmenter=segmenter)
+        rows = [("stereo backend: ", res), ("depth model:    ", base)]
+        res = {**res, "with_depth_model": base}
+    for label, r in rows:
+        _print_feedback(label, r)
+    return _write_json(args.json, res)
+
+
+def _print_feedback(label: str, res: dict[str, Any]) -> None:
     frac = res["warned_fraction"]
     print(
-        f"curbs and drop-offs warned >= 2.0 m before: {res['warned_2m_before']}/{res['approaches']}"
+        f"{label}curbs and drop-offs warned >= 2.0 m before: {res['warned_2m_before']}/{res['approaches']}"
         f" ({100 * frac:.1f} %)"
         if frac is not None
-        else "no curb or drop-off approached"
+        else f"{label}no curb or drop-off approached"
     )
     print(
-        f"false curb/drop-off warnings: {res['false_warnings_per_min']:.2f} per minute "
+        f"{label}false curb/drop-off warnings: {res['false_warnings_per_min']:.2f} per minute "
         f"(against the route's hazards alone: {res['false_warnings_route_only_per_min']:.2f})"
     )
     if res["direction_error_median_deg"] is not None:
         print(
-            f"walkable direction vs the route 3 m ahead: median error {res['direction_error_median_deg']:.1f} deg"
+            f"{label}walkable direction vs the route 3 m ahead: median error "
+            f"{res['direction_error_median_deg']:.1f} deg"
         )
     print(
-        f"planner + scheduler: {res['ms_per_frame_median']:.2f} ms per frame median, p95 {res['ms_per_frame_p95']:.2f} ms"
+        f"{label}planner + scheduler: {res['ms_per_frame_median']:.2f} ms per frame median, "
+        f"p95 {res['ms_per_frame_p95']:.2f} ms"
     )
+
+
+def run_stereo_suite(args: argparse.Namespace) -> int:
+    from app.stereo_bench import report, run
+
+    frames = args.frames or 60
+    seed = (args.seeds or [21])[0]
+    print(
+        f"assist bench --suite stereo: zedmini-uvc on a synthetic stereo walk (seed {seed}, "
+        f"{frames} frames, ZED VGA eyes), {os.cpu_count()} cores; median |depth error| / range",
+        flush=True,
+    )
+    res = run(seed, frames, [320, 448, 640])
+    print(report(res))
     return _write_json(args.json, res)
 
 

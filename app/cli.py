@@ -56,6 +56,18 @@ _duration = _ranged(float, 0.01, 10**6, "a duration in seconds")
 MAX_SIDE = 8192  # pixels: larger sizes are a typo, not a camera
 
 
+def _board(text: str) -> tuple[int, int]:
+    try:
+        cols, rows = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected inner corners COLSxROWS such as 9x6, got '{text}'"
+        ) from None
+    if not (2 <= cols <= 64 and 2 <= rows <= 64):
+        raise argparse.ArgumentTypeError(f"board {text}: expected 2 to 64 corners each way")
+    return cols, rows
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -98,6 +110,8 @@ def cmd_synth(args: argparse.Namespace) -> int:
     from devices.synthetic.record import render_walk
     from devices.walk import Walk, format_summary
 
+    if args.stereo:
+        return _synth_stereo(args)
     out = render_walk(
         Path(args.out),
         args.camera,
@@ -112,6 +126,60 @@ def cmd_synth(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     print(format_summary(Walk.open(out).summary()), end="")
+    return 0
+
+
+def _synth_stereo(args: argparse.Namespace) -> int:
+    from devices.stereo import ZED_RESOLUTIONS
+    from devices.synthetic.stereo import render_stereo_walk
+
+    out = Path(args.out)
+    if out.exists() and not args.overwrite:
+        raise ConfigError(f"{out} exists; give --overwrite to replace it, or another --out")
+    for flag in ("ideal", "png"):
+        if getattr(args, flag):
+            raise ConfigError(f"--{flag} does not apply to --stereo (depth is for the matcher)")
+    calib = render_stereo_walk(
+        out,
+        args.camera,
+        args.seed,
+        args.frames,
+        eye_size=args.size or ZED_RESOLUTIONS["VGA"],
+        fps=args.fps,
+        video=args.video,
+        overwrite=args.overwrite,
+        progress=not args.quiet,
+    )
+    files = sorted(p.name for p in out.iterdir())
+    print(
+        f"{out}: {', '.join(files)}; eyes {calib.size[0]}x{calib.size[1]}, baseline "
+        f"{1000 * calib.baseline_m:.0f} mm; try: assist run --camera zedmini --device "
+        f"{out / args.video} --calibration {out / ('SN1000.conf' if 'SN1000.conf' in files else 'stereo.yaml')}"
+    )
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from devices.stereo import CalibrationError, calibrate_pairs, load_pairs, write_opencv_yaml
+
+    out = Path(args.out)
+    if out.exists() and not args.overwrite:
+        raise ConfigError(f"{out} exists; give --overwrite to replace it, or another --out")
+    try:
+        pairs = load_pairs([Path(s) for s in args.images], every=args.every)
+        res = calibrate_pairs(pairs, args.board, args.square_mm / 1000.0)
+    except CalibrationError as exc:
+        raise ConfigError(str(exc)) from None
+    c = res.calibration
+    write_opencv_yaml(out, c, res.rms_px)
+    print(
+        f"{res.pairs_used} of {len(pairs)} views used ({len(res.pairs_rejected)} without the board "
+        f"in both eyes); RMS reprojection error {res.rms_px:.3f} px; eyes {c.size[0]}x{c.size[1]}, "
+        f"fx {c.K1[0, 0]:.1f} / {c.K2[0, 0]:.1f} px, baseline {1000 * c.baseline_m:.1f} mm"
+    )
+    if res.rms_px > 1.0:
+        print("warning: RMS error above 1 px; retake views (sharper, whole board, more angles)")
+    print(f"wrote {out}; use it with: assist run --camera stereo-uvc --calibration {out}")
     return 0
 
 
@@ -205,6 +273,23 @@ def cmd_walk_import(args: argparse.Namespace) -> int:
     return 0
 
 
+def pick_camera(args: argparse.Namespace) -> None:
+    """Set `args.camera` to the backend that serves it here (a ZED without its SDK, or with a
+    --calibration file, runs as its UVC stereo backend), printing the notice when it changes."""
+    from devices.camera import pick_backend
+
+    name, notice = pick_backend(args.camera, without_sdk=bool(getattr(args, "calibration", None)))
+    if notice:
+        print(notice, file=sys.stderr)
+    args.camera = name
+
+
+def _side_by_side(camera: str) -> bool:
+    from devices.camera import backend
+
+    return backend(camera).module == "devices.sbs"
+
+
 def camera_options(args: argparse.Namespace, camera_profile: str | None) -> dict[str, object]:
     """The backend options `assist record` and `assist run` share, from their arguments."""
     options: dict[str, object]
@@ -223,6 +308,14 @@ def camera_options(args: argparse.Namespace, camera_profile: str | None) -> dict
         }
     elif args.camera == "glasses":
         options = {"device": args.device, "profile": camera_profile}
+    elif _side_by_side(args.camera):
+        options = {
+            "device": args.device,
+            "calibration": args.calibration,
+            "serial": args.serial,
+            "profile": camera_profile,
+            "realtime": not args.fast,
+        }
     else:
         options = {"serial": args.serial, "playback": args.playback, "profile": camera_profile}
     return {k: v for k, v in options.items() if v is not None}
@@ -239,6 +332,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.camera == "replay" and not args.walk:
         args.walk = str(SAMPLE_WALK)
+    pick_camera(args)
     options = camera_options(args, args.camera_profile)
     if args.camera == "replay":
         options["labels"] = False  # ground truth, if the walk has it, is not for the loop
@@ -264,10 +358,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         cp = resolve_profile(args.camera_profile or _default_camera_profile(args.camera))
         info, fps = CameraInfo(profile=cp.name, model=cp.model), cp.fps
-    fast = args.fast and args.camera in ("replay", "synthetic")
+    from_file = _side_by_side(args.camera) and not str(args.device).isdigit()
+    fast = args.fast and (args.camera in ("replay", "synthetic") or from_file)
     if args.fast and not fast:
         print(
-            f"notice: --fast only paces replay and synthetic; {args.camera} is live",
+            f"notice: --fast only paces replay, synthetic and video files; {args.camera} is live",
             file=sys.stderr,
         )
     from feedback.haptics import open_haptics
@@ -317,9 +412,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _default_camera_profile(camera: str) -> str:
-    return {"zedmini": "zedmini", "zed": "prgbd", "glasses": "glasses", "oakd": "oakd"}.get(
-        camera, "d435"
-    )
+    return {
+        "zedmini": "zedmini",
+        "zedmini-uvc": "zedmini",
+        "stereo-uvc": "zedmini",
+        "zed": "prgbd",
+        "zed-uvc": "prgbd",
+        "glasses": "glasses",
+        "oakd": "oakd",
+    }.get(camera, "d435")
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -330,6 +431,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     from devices.replay import ReplayCamera
     from devices.walk import CameraInfo
 
+    pick_camera(args)
     options = camera_options(args, getattr(args, "profile", None))
     cam = create_camera(args.camera, **options)
     with cam:
@@ -763,7 +865,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--serial", help="live cameras: serial number of the device to open")
     p.add_argument("--playback", help="d435/zedmini/zed/oakd: a recording instead of a live camera")
     p.add_argument(
-        "--device", default="0", help="glasses: UVC device index or path, or a video file [0]"
+        "--device",
+        default="0",
+        help="glasses and the *-uvc stereo cameras: UVC device index or path, or a video file [0]",
+    )
+    p.add_argument(
+        "--calibration",
+        help="zedmini/zed without the ZED SDK, stereo-uvc: the pair's calibration, a ZED "
+        "SN<serial>.conf or an OpenCV stereo YAML (assist calibrate) [a ZED's is looked up "
+        "by --serial; see docs/cameras.md]",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_run)
@@ -787,9 +897,40 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--steady", action="store_true", help="no walking sway or head motion")
     p.add_argument("--png", action="store_true", help="store colour as PNG instead of JPEG")
+    p.add_argument(
+        "--stereo",
+        action="store_true",
+        help="a stereo pair instead: OUT/sbs.avi (left|right), its calibration (SN1000.conf, "
+        "stereo.yaml) and OUT/walk (the left eye with true depth); --size is one eye's "
+        "[672x376, ZED VGA]",
+    )
+    p.add_argument(
+        "--video",
+        default="sbs.avi",
+        help="--stereo: video file name; .avi is lossless (FFV1), .mp4 is mp4v [sbs.avi]",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an existing walk folder")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_synth)
+
+    p = sub.add_parser(
+        "calibrate",
+        help="stereo calibration of a side-by-side camera from checkerboard views",
+        description="Find a checkerboard in both halves of side-by-side views and write the "
+        "pair's OpenCV stereo calibration (YAML) for --camera stereo-uvc --calibration FILE.",
+    )
+    p.add_argument("images", nargs="+", help="side-by-side images, folders of them, or videos")
+    p.add_argument("--board", type=_board, required=True, help="inner corners COLSxROWS, e.g. 9x6")
+    p.add_argument(
+        "--square-mm",
+        type=_ranged(float, 1.0, 500.0, "mm"),
+        required=True,
+        help="side of one square, millimetres",
+    )
+    p.add_argument("--every", type=_count, default=10, help="videos: every N-th frame [10]")
+    p.add_argument("--out", default="stereo.yaml", help="calibration file to write [stereo.yaml]")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    p.set_defaults(fn=cmd_calibrate)
 
     walk = sub.add_parser("walk", help="inspect, view, export and import recorded walks")
     wsub = walk.add_subparsers(dest="walk_command", required=True, metavar="ACTION")
@@ -835,7 +976,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="d435/zedmini/zed/oakd: a recording (.db3/.bag, .svo, OAK folder) instead of a live camera",
     )
     p.add_argument(
-        "--device", default="0", help="glasses: UVC device index or path, or a video file [0]"
+        "--device",
+        default="0",
+        help="glasses and the *-uvc stereo cameras: UVC device index or path, or a video file [0]",
+    )
+    p.add_argument(
+        "--calibration",
+        help="zedmini/zed without the ZED SDK, stereo-uvc: the pair's calibration, a ZED "
+        "SN<serial>.conf or an OpenCV stereo YAML (assist calibrate) [a ZED's is looked up "
+        "by --serial; see docs/cameras.md]",
     )
     p.add_argument("--frames", type=_count, help="stop after this many frames")
     p.add_argument("--seconds", type=_duration, help="stop after this many seconds")
@@ -1008,7 +1157,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks, reported as numbers")
     p.add_argument(
         "--suite",
-        choices=("models", "synth", "feedback", "live"),
+        choices=("models", "synth", "feedback", "live", "stereo"),
         default="models",
         help="what to measure [models]",
     )
@@ -1042,6 +1191,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("truth", "model"),
         default="truth",
         help="feedback suite: masks from the walks' ground truth or from --model's output [truth]",
+    )
+    p.add_argument(
+        "--depth",
+        choices=("sensor", "stereo"),
+        default="sensor",
+        help="feedback suite: depth from each camera's depth model, or (stereo, the ZED "
+        "profiles) from the side-by-side stereo backend on a rendered stereo pair [sensor]",
     )
     p.add_argument(
         "--reps", type=_count, default=3, help="live suite: alternating model/pipeline runs [3]"

@@ -14,23 +14,34 @@ distance) and the walker's route, so for each walk (seeds x camera profiles) it 
 Masks come from the ground-truth labels, so this measures the feedback stage alone; with a
 segmenter (`--masks model`) they come from the model run on each frame's colour image instead,
 so the figures measure perception and feedback together (the time stays the planner and
-scheduler's; the model's own time per frame is reported beside it).
+scheduler's; the model's own time per frame is reported beside it). With `stereo`, depth comes
+from the side-by-side stereo backend instead of the camera's depth model: each walk's stereo
+pair is rendered to a lossless side-by-side video with its calibration and played through
+`devices/sbs.py` (rectification, OpenCV matching); the planner gets that backend's frames
+(its depth, no IMU gravity, as on a ZED without its SDK) with the left eye's true labels.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
 import statistics
+import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm import tqdm
 
+from devices.frame import Frame
 from devices.labels import load_label_set
 from devices.synthetic.camera import SyntheticCamera
-from feedback.planner import Tracker, plan
+from devices.walk import Walk
+from feedback.planner import DepthNoise, Tracker, plan
 from feedback.profile import load_feedback_profile
 from feedback.scheduler import Scheduler
 
@@ -115,6 +126,54 @@ def run_walk(
     size: tuple[int, int],
     feedback_profile: str,
     segmenter: Segmenter | None = None,
+    stereo: bool = False,
+) -> WalkResult:
+    with contextlib.ExitStack() as stack:
+        pair = _stereo_pair(stack, profile, seed, frames, size) if stereo else None
+        return _run_walk(profile, seed, frames, size, feedback_profile, segmenter, pair)
+
+
+def _stereo_pair(
+    stack: contextlib.ExitStack, profile: str, seed: int, frames: int, size: tuple[int, int]
+) -> tuple[Any, Walk]:
+    """The walk's stereo pair rendered to a temporary side-by-side video, opened as a camera,
+    and the left eye's ground-truth walk."""
+    from devices.sbs import SideBySideCamera
+    from devices.synthetic.stereo import render_stereo_walk
+
+    tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="assist-stereo-")))
+    render_stereo_walk(tmp / "pair", profile, seed, frames, eye_size=size, progress=False)
+    cam = SideBySideCamera(
+        profile,
+        device=str(tmp / "pair" / "sbs.avi"),
+        calibration=tmp / "pair" / "stereo.yaml",
+        realtime=False,
+    )
+    return stack.enter_context(cam), Walk.open(tmp / "pair" / "walk")
+
+
+def _frames(cam: SyntheticCamera, pair: tuple[Any, Walk] | None) -> Iterator[Frame]:
+    """The walk's frames: rendered by `cam`, or from the stereo backend with the truth's labels
+    and the route's poses (`cam` then only holds the world and the route)."""
+    if pair is None:
+        yield from cam
+        return
+    sbs, walk = pair
+    for k, s in enumerate(sbs):
+        pose, s_m = cam.pose_at(k / cam.fps)
+        yield dataclasses.replace(
+            s, labels=walk.frame(k).labels, meta={**s.meta, "pose": pose, "route_s_m": s_m}
+        )
+
+
+def _run_walk(
+    profile: str,
+    seed: int,
+    frames: int,
+    size: tuple[int, int],
+    feedback_profile: str,
+    segmenter: Segmenter | None,
+    pair: tuple[Any, Walk] | None,
 ) -> WalkResult:
     fp = load_feedback_profile(feedback_profile)
     cam = SyntheticCamera(profile, seed=seed, frames=frames, width=size[0], height=size[1])
@@ -128,7 +187,7 @@ def run_walk(
     with cam:
         assert cam.route is not None
         hazards = list(cam.route.hazards)
-        for f in cam:
+        for f in _frames(cam, pair):
             s_m = float(f.meta["route_s_m"])  # type: ignore[arg-type]
             s_first = s_first if f.index else s_m
             s_last = s_m
@@ -144,6 +203,7 @@ def run_walk(
                 role["obstacle"],
                 road,
                 f.imu.gravity if f.imu else None,
+                noise=DepthNoise.from_meta(f.meta),
             )
             if scene.ok:
                 scene.best_bearing_deg = tracker.update(scene)
@@ -183,12 +243,14 @@ def run(
     feedback_profile: str,
     progress: bool = True,
     segmenter: Segmenter | None = None,
+    stereo: bool = False,
 ) -> dict[str, Any]:
-    """Every walk (seeds x camera profiles), masks from ground truth or from `segmenter`."""
+    """Every walk (seeds x camera profiles), masks from ground truth or from `segmenter`,
+    depth from the camera's depth model or (`stereo`) from the side-by-side stereo backend."""
     results = []
     cases = [(p, s) for s in seeds for p in profiles]
     for p, s in tqdm(cases, desc="feedback bench", unit="walk", disable=not progress):
-        results.append(run_walk(p, s, frames, size, feedback_profile, segmenter))
+        results.append(run_walk(p, s, frames, size, feedback_profile, segmenter, stereo))
     approaches = sum(r.approaches for r in results)
     warned = sum(r.warned for r in results)
     minutes = sum(r.minutes for r in results)
@@ -197,6 +259,7 @@ def run(
     model_ms = [m for r in results for m in r.model_ms]
     return {
         "masks": "ground truth" if segmenter is None else "model",
+        "depth": "stereo (devices/sbs.py)" if stereo else "camera depth model",
         "model": None if segmenter is None else str(segmenter.path),
         "model_ms_per_frame_median": statistics.median(model_ms) if model_ms else None,
         "walks": len(results),

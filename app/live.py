@@ -72,7 +72,7 @@ from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
 from feedback.output import LiveOutput, Tee, open_live_output
-from feedback.planner import Scene, Tracker, depth_hazards, plan
+from feedback.planner import DepthNoise, Scene, Tracker, depth_hazards, plan
 from feedback.planner import warm_up as warm_up_planner
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer, SpeechThread
@@ -857,7 +857,13 @@ class LiveLoop:
         if now - plane_wall > DEPTH_PLANE_MAX_AGE_S:
             return
         try:
-            hazards = depth_hazards(f.depth, f.intrinsics, plane, f.imu.gravity if f.imu else None)
+            hazards = depth_hazards(
+                f.depth,
+                f.intrinsics,
+                plane,
+                f.imu.gravity if f.imu else None,
+                noise=DepthNoise.from_meta(f.meta),
+            )
             self.counts["depth_checks"] += 1
             self._note_capture(f.index, job.cap)
             for c in sched.update_hazards(job.t_s, f.index, hazards):
@@ -1138,6 +1144,7 @@ def _plan(f: Frame, seg: Any) -> Scene:
         seg.obstacle,
         road,
         f.imu.gravity if f.imu else None,
+        noise=DepthNoise.from_meta(f.meta),
     )
 
 

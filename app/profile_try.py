@@ -28,7 +28,7 @@ from devices.replay import open_recording
 from devices.walk import WalkError
 from feedback.audio import RATE, Mixer
 from feedback.haptics import RecordingSink
-from feedback.planner import Tracker, plan
+from feedback.planner import DepthNoise, Tracker, plan
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer
 from feedback.scheduler import Cue, Scheduler
@@ -139,7 +139,14 @@ def _try_profile(
         duration = t
         trav, curb, obst, road = _masks(f, segmenter)
         scene = plan(
-            f.depth, f.intrinsics, trav, curb, obst, road, f.imu.gravity if f.imu else None
+            f.depth,
+            f.intrinsics,
+            trav,
+            curb,
+            obst,
+            road,
+            f.imu.gravity if f.imu else None,
+            noise=DepthNoise.from_meta(f.meta),
         )
         if scene.ok:
             scene.best_bearing_deg = tracker.update(scene)

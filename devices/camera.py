@@ -136,6 +136,8 @@ class Backend:
     cls: str
     summary: str
     sdk: str | None = None
+    # A backend that serves the same camera without the SDK (the ZED as a UVC stereo camera).
+    fallback: str | None = None
 
     def load(self) -> type[Camera]:
         module = importlib.import_module(self.module)
@@ -154,9 +156,29 @@ REGISTRY: dict[str, Backend] = {
         "ZedCamera",
         "Stereolabs ZED Mini, live or --playback FILE.svo/.svo2",
         sdk="pyzed.sl",
+        fallback="zedmini-uvc",
     ),
     "zed": Backend(
-        "devices.zed", "PrgbdCamera", "ZED-based pRGB-D sensor (profile prgbd)", sdk="pyzed.sl"
+        "devices.zed",
+        "PrgbdCamera",
+        "ZED-based pRGB-D sensor (profile prgbd)",
+        sdk="pyzed.sl",
+        fallback="zed-uvc",
+    ),
+    "zedmini-uvc": Backend(
+        "devices.sbs",
+        "ZedUvcCamera",
+        "ZED Mini without the SDK: UVC stereo + factory calibration, depth on the CPU",
+    ),
+    "zed-uvc": Backend(
+        "devices.sbs",
+        "ZedUvcPrgbdCamera",
+        "ZED (pRGB-D sensor) without the SDK: UVC stereo, depth on the CPU",
+    ),
+    "stereo-uvc": Backend(
+        "devices.sbs",
+        "SideBySideCamera",
+        "any side-by-side USB stereo camera or video + --calibration (assist calibrate)",
     ),
     "glasses": Backend(
         "devices.uvc",
@@ -185,6 +207,25 @@ def backend(name: str) -> Backend:
         raise CameraError(
             f"unknown camera '{name}'; known cameras: {', '.join(sorted(REGISTRY))}"
         ) from None
+
+
+def pick_backend(name: str, without_sdk: bool = False) -> tuple[str, str | None]:
+    """The backend to open for camera `name`, and a notice when it is not `name` itself.
+
+    A camera whose SDK is missing (or `without_sdk`: options only the fallback understands,
+    such as a calibration file or a side-by-side video) is served by its registry fallback.
+    """
+    entry = backend(name)
+    if entry.fallback is None or entry.sdk is None:
+        return name, None
+    if without_sdk:
+        return entry.fallback, None
+    if SDKS[entry.sdk].available():
+        return name, None
+    return entry.fallback, (
+        f"notice: {entry.sdk} is not installed; camera '{name}' runs as '{entry.fallback}': "
+        f"{backend(entry.fallback).summary}"
+    )
 
 
 def create_camera(name: str, **options: Any) -> Camera:

@@ -70,6 +70,36 @@ class Imaging:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Stereo:
+    """How the side-by-side stereo backends match the pair on the CPU (devices/stereo.py)."""
+
+    # sgbm: semi-global matching (dense, default); bm: block matching (faster, sparser).
+    matcher: str = spec(default="sgbm", choices=("sgbm", "bm"))
+    # Width the rectified pair is matched and delivered at (the height keeps the aspect).
+    width: int = spec(default=448, range=(64, 4096), unit="px")
+    # Disparity search range at that width (rounded up to a multiple of 16); sets the nearest depth.
+    num_disparities: int = spec(default=48, range=(16, 256), unit="px")
+    # Matching window side (odd).
+    block_size: int = spec(default=7, range=(3, 21), unit="px")
+    # How much better the best match must be than the second best.
+    uniqueness_ratio: int = spec(default=10, range=(0, 50), unit="%")
+    # Left-right consistency: largest allowed difference of the two disparities (-1: off).
+    lr_max_diff: int = spec(default=1, range=(-1, 16), unit="px")
+    # Speckle filter: blobs smaller than this are removed (0: off).
+    speckle_window: int = spec(default=100, range=(0, 1000), unit="px")
+    # Speckle filter: largest disparity step inside one blob.
+    speckle_range: int = spec(default=2, range=(1, 16), unit="px")
+    # Width of the window (twice as tall) that averages agreeing disparities, undoing the
+    # matcher's sub-pixel terraces on the ground (1: off).
+    smooth_px: int = spec(default=7, range=(1, 31), unit="px")
+    # Gaussian blur of both eyes before matching, against sensor noise (0: off).
+    blur_px: float = spec(default=0.8, range=(0.0, 3.0), unit="px")
+    # Typical disparity error of the matcher (`assist bench --suite stereo` measures it); the
+    # planner raises its step threshold with range by it, so noisy far ground is no drop-off.
+    disparity_noise_px: float = spec(default=0.17, range=(0.0, 2.0), unit="px")
+
+
+@dataclass(frozen=True, kw_only=True)
 class CameraProfile:
     # Profile name used on the command line.
     name: str = spec()
@@ -87,6 +117,8 @@ class CameraProfile:
     depth: DepthModel = spec()
     mount: Mount = spec()
     imaging: Imaging = spec(default=Imaging())
+    # Side-by-side stereo matching (the ZED as a UVC camera, generic USB stereo cameras).
+    stereo: Stereo = spec(default=Stereo())
     # Where the numbers come from.
     source: str = spec(default="")
 

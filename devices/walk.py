@@ -72,6 +72,10 @@ class DepthMeta:
     unit: str = spec(default="mm", choices=("mm",))
     # Depth pixels correspond to colour pixels.
     aligned_to: str = spec(default="color", choices=("color",))
+    # Stereo depth computed by assist (the *-uvc backends): focal length x baseline and the
+    # typical disparity error, so a replay plans with the same depth noise as the live run.
+    stereo_fb_px_m: float | None = spec(default=None, range=(0.01, 1e6), unit="px m")
+    stereo_disparity_px: float | None = spec(default=None, range=(0.0, 10.0), unit="px")
 
 
 @dataclass(kw_only=True)
@@ -220,6 +224,10 @@ class WalkWriter:
                 f"{self.path}: frame {frame.index} has intrinsics {frame.intrinsics}, "
                 f"the walk has {self.intrinsics}"
             )
+        noise = frame.meta.get("depth_noise")
+        if isinstance(noise, dict) and self.meta.depth.stereo_fb_px_m is None:
+            self.meta.depth.stereo_fb_px_m = float(noise["fb_px_m"])
+            self.meta.depth.stereo_disparity_px = float(noise["disparity_px"])
         n = self.meta.frames
         stem = f"{n:06d}"
         _write_atomic(
@@ -432,6 +440,12 @@ class Walk:
             ids = ids.astype(np.uint8)
         imu = Imu(gravity=self.imu[index]) if index in self.imu else None
         meta: dict[str, object] = {"source": str(self.path)}
+        d = self.meta.depth
+        if d.stereo_fb_px_m is not None and d.stereo_disparity_px is not None:
+            meta["depth_noise"] = {
+                "fb_px_m": d.stereo_fb_px_m,
+                "disparity_px": d.stereo_disparity_px,
+            }
         if index in self.poses:
             meta["pose"] = self.poses[index]
         try:

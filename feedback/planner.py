@@ -64,6 +64,41 @@ class PlannerConfig:
     stop_m: float = spec(default=1.0, range=(0.2, 5.0), unit="m")
 
 
+@dataclass(frozen=True)
+class DepthNoise:
+    """How noisy a stereo depth map is: z = fb_px_m / disparity, disparity error ~ disparity_px.
+
+    Passive stereo's depth error grows with range (sigma_z = disparity_px * z^2 / fb_px_m), and
+    with it the error of a ground cell's height (sigma_h = sigma_z * camera height / z). The
+    planner then only calls a height difference a step where it stands `STEP_SIGMAS` standard
+    deviations of the difference of two cells above that noise (and never below `step_m`), so a
+    short-baseline camera's far ground does not turn into false drop-offs; curbs of the curb
+    class are unaffected.
+    """
+
+    fb_px_m: float  # focal length (px) x baseline (m) of the depth map
+    disparity_px: float  # typical disparity error, px
+
+    @classmethod
+    def from_meta(cls, meta: dict[str, object]) -> DepthNoise | None:
+        """The noise a camera backend put in `Frame.meta["depth_noise"]`, if any."""
+        raw = meta.get("depth_noise")
+        if not isinstance(raw, dict):
+            return None
+        return cls(float(raw["fb_px_m"]), float(raw["disparity_px"]))
+
+    def step_threshold_m(
+        self, distance_m: np.ndarray, height_m: float, step_m: float
+    ) -> np.ndarray:
+        """The smallest height difference (m) that is a step at each ground distance."""
+        sigma_h = self.disparity_px * np.asarray(distance_m) * height_m / self.fb_px_m
+        return np.maximum(step_m, STEP_SIGMAS * math.sqrt(2.0) * sigma_h)
+
+
+#: A height step must stand this many standard deviations above the depth noise (DepthNoise).
+STEP_SIGMAS = 3.0
+
+
 @dataclass
 class Hazard:
     kind: str  # "curb", "dropoff", "step" or "obstacle"
@@ -115,8 +150,10 @@ def plan(
     road: np.ndarray | None = None,
     gravity: np.ndarray | None = None,
     cfg: PlannerConfig | None = None,
+    noise: DepthNoise | None = None,
 ) -> Scene:
-    """One frame. depth: float32 HxW metres (NaN invalid); masks: bool HxW."""
+    """One frame. depth: float32 HxW metres (NaN invalid); masks: bool HxW; noise: the depth
+    map's noise when it is known (stereo backends), which raises the step threshold with range."""
     cfg = cfg or PlannerConfig()
     s = cfg.stride
     if s > 1:
@@ -204,7 +241,7 @@ def plan(
     score[free_m < cfg.stop_m] = -np.inf
     no_path = not np.isfinite(score).any()
     best = None if no_path else float(bearings[int(np.argmax(score))])
-    hazards = _hazards(cfg, occ, curb_cells, hcell, n_x)
+    hazards = _hazards(cfg, occ, curb_cells, hcell, n_x, _step_rows(cfg, n_f, plane, noise))
     lower = valid[valid.shape[0] // 2 :]
     confidence = float(min(1.0, plane.inliers / max(len(sample), 1)) * lower.mean())
     return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path)
@@ -258,6 +295,7 @@ def depth_hazards(
     plane: Plane,
     gravity: np.ndarray | None = None,
     cfg: PlannerConfig | None = None,
+    noise: DepthNoise | None = None,
 ) -> list[Hazard]:
     """Obstacles, drop-offs and steps in the walking corridor from depth alone.
 
@@ -276,7 +314,17 @@ def depth_hazards(
     occ = (np.bincount(cell[obst], minlength=n_f * n_x) >= cfg.min_points).reshape(n_f, n_x)
     hcell = _cell_heights(hgt, cell, inside & (np.abs(hgt) < 0.5), n_f, n_x)
     hcell[occ] = np.nan  # an obstacle's foot is no step
-    return _hazards(cfg, occ, np.zeros((n_f, n_x), bool), hcell, n_x)
+    steps = _step_rows(cfg, n_f, plane, noise)
+    return _hazards(cfg, occ, np.zeros((n_f, n_x), bool), hcell, n_x, steps)
+
+
+def _step_rows(cfg: PlannerConfig, n_f: int, plane: Plane, noise: DepthNoise | None) -> np.ndarray:
+    """The step threshold per forward grid row (m): `step_m`, raised by the depth noise."""
+    if noise is None:
+        return np.full(n_f, cfg.step_m)
+    forward = (np.arange(n_f) + 0.5) * cfg.cell_m
+    height = abs(float(plane.d)) / float(np.linalg.norm(plane.normal))  # camera above ground
+    return noise.step_threshold_m(np.hypot(forward, height), height, cfg.step_m)
 
 
 def warm_up(K: Intrinsics | None = None, cfg: PlannerConfig | None = None) -> Scene:
@@ -328,7 +376,12 @@ def _cell_polar(cfg: PlannerConfig, rows: Any, cols: Any) -> tuple[Any, Any]:
 
 
 def _hazards(
-    cfg: PlannerConfig, occ: np.ndarray, curb_cells: np.ndarray, hcell: np.ndarray, n_x: int
+    cfg: PlannerConfig,
+    occ: np.ndarray,
+    curb_cells: np.ndarray,
+    hcell: np.ndarray,
+    n_x: int,
+    step_rows: np.ndarray,
 ) -> list[Hazard]:
     out: list[Hazard] = []
     corridor = math.ceil(cfg.corridor_half_m / cfg.cell_m)
@@ -357,14 +410,15 @@ def _hazards(
         r = np.abs(padded[j : j + h.shape[0]] - h)
         r[np.isnan(r)] = 0.0
         np.maximum(rise, r, out=rise)
-    big = rise >= cfg.step_m
+    thr = step_rows[:, None]  # per forward row: step_m, or more where the depth is noisy
+    big = rise >= thr
     trigger = np.isfinite(h) & big
     for col in np.nonzero(trigger.any(axis=0))[0]:
         colh = h[:, col]
         i = int(np.argmax(trigger[:, col]))
         idx = np.nonzero(np.isfinite(colh))[0]
         rest = idx[idx > i]
-        changed = rest[np.abs(colh[rest] - colh[i]) >= cfg.step_m / 2]
+        changed = rest[np.abs(colh[rest] - colh[i]) >= thr[i, 0] / 2]
         edge = int(idx[np.searchsorted(idx, changed[0]) - 1]) if len(changed) else i
         # the full rise is measured beyond the edge (past any curb-face cells)
         beyond = idx[(idx > edge) & (idx <= edge + far_cells + 3)]
@@ -372,7 +426,7 @@ def _hazards(
             continue
         diffs = colh[beyond] - colh[i]
         step = float(diffs[int(np.argmax(np.abs(diffs)))])
-        if abs(step) < cfg.step_m:
+        if abs(step) < thr[i, 0]:
             continue
         d, b = _cell_polar(cfg, edge, int(col) + band.start)
         out.append(Hazard("dropoff" if step < 0 else "step", float(d), float(b), step))

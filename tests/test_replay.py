@@ -68,7 +68,7 @@ def test_bad_frames_are_skipped_not_fatal(tmp_path: Path, small_walk: Path) -> N
 def test_registry_names_and_errors(tmp_path: Path) -> None:
     assert {"replay", "synthetic"} <= set(REGISTRY)
     with pytest.raises(
-        CameraError, match=r"unknown camera 'kinect'; known cameras: .*replay, synthetic"
+        CameraError, match=r"unknown camera 'kinect'; known cameras: .*replay, .*synthetic"
     ):
         create_camera("kinect")
     with pytest.raises(CameraError, match="no such walk folder"):

@@ -67,6 +67,8 @@ def test_round_trip_is_exact_for_depth_labels_and_metadata(tmp_path: Path) -> No
     assert meta["format"] == "assist-walk/1" and meta["depth"] == {
         "unit": "mm",
         "aligned_to": "color",
+        "stereo_fb_px_m": None,  # set only for stereo depth computed by assist
+        "stereo_disparity_px": None,
     }
     assert meta["intrinsics"]["fx"] == 30.0 and meta["camera"]["profile"] == "d435"
 

@@ -73,6 +73,29 @@ class SyntheticCamera(Camera):
         assert self.route is not None
         return camera_pose(self.route, self.profile, self.motion, t_s, steady=self.steady)
 
+    def render_eye(
+        self, pose: np.ndarray, prev: np.ndarray | None, t_s: float, imaging: ImagingModel
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One view at `pose`: uint8 HxWx3 RGB through `imaging`, float32 HxW true z (inf for
+        sky) and uint8 HxW labels, with the rolling shutter of the motion since `prev`."""
+        out = self.renderer.render(pose)
+        radiance, z, labels = out.radiance, out.depth, out.labels
+        dt = 1.0 / self.fps
+        motion = imaging.image_motion_px(pose, prev, dt)
+        maps = None if self.ideal else imaging.rolling_shutter_maps(motion)
+        if maps is not None:
+            radiance = cv2.remap(radiance, *maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            z = cv2.remap(z, *maps, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+            labels = cv2.remap(labels, *maps, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        sun_c = pose[:3, :3].T @ self.renderer.lighting.sun
+        K = self.intrinsics
+        sun_px = (
+            (K.fx * sun_c[0] / sun_c[2] + K.cx, K.fy * sun_c[1] / sun_c[2] + K.cy)
+            if sun_c[2] > 0.05
+            else None
+        )
+        return imaging.apply(radiance, t_s, motion, sun_px), z, labels
+
     def read(self) -> Frame:
         if self.route is None or self.world is None:
             raise CameraError("synthetic camera is not open; call open() first")
@@ -87,24 +110,8 @@ class SyntheticCamera(Camera):
             delay = self._clock0 + t_s - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-        out = self.renderer.render(pose)
-        radiance, z, labels = out.radiance, out.depth, out.labels
-        dt = 1.0 / self.fps
-        prev = self.pose_at(max(t_s - dt, 0.0))[0] if k > 0 else None
-        motion = self.imaging.image_motion_px(pose, prev, dt)
-        maps = None if self.ideal else self.imaging.rolling_shutter_maps(motion)
-        if maps is not None:
-            radiance = cv2.remap(radiance, *maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            z = cv2.remap(z, *maps, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
-            labels = cv2.remap(labels, *maps, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
-        sun_c = pose[:3, :3].T @ self.renderer.lighting.sun
-        K = self.intrinsics
-        sun_px = (
-            (K.fx * sun_c[0] / sun_c[2] + K.cx, K.fy * sun_c[1] / sun_c[2] + K.cy)
-            if sun_c[2] > 0.05
-            else None
-        )
-        color = self.imaging.apply(radiance, t_s, motion, sun_px)
+        prev = self.pose_at(max(t_s - 1.0 / self.fps, 0.0))[0] if k > 0 else None
+        color, z, labels = self.render_eye(pose, prev, t_s, self.imaging)
         if self.ideal:
             depth = np.where(np.isfinite(z), z, np.nan).astype(np.float32)
         else:
@@ -116,7 +123,7 @@ class SyntheticCamera(Camera):
             depth=depth,
             t_ns=round(t_s * 1e9),
             index=k,
-            intrinsics=K,
+            intrinsics=self.intrinsics,
             imu=Imu(gravity=gravity),
             labels=labels,
             meta={"pose": pose, "route_s_m": s_m, "seed": self.seed, "profile": self.profile.name},

@@ -1,0 +1,126 @@
+"""`assist bench --suite stereo`: depth from the side-by-side stereo backend against the truth.
+
+A synthetic ZED Mini walk is rendered as a stereo pair (VGA eyes, lossless side-by-side video,
+calibration in Stereolabs' format) and played through the `zedmini-uvc` backend at several
+matching widths. For each width it reports, against the world's true depth seen through the
+same rectification: the median absolute depth error as a share of range per 1 m bin from 1 to
+5 m, the share of ground pixels (walkable and curb classes) within 5 m that have a depth, the
+disparity error on that ground as a robust standard deviation (the profile's
+`stereo.disparity_noise_px`, which the planner's step threshold uses, comes from it), and the
+time of rectification + matching per frame (what the backend adds to a frame).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import statistics
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from devices.labels import load_label_set
+from devices.profiles import load_profile
+from devices.sbs import ZedUvcCamera
+from devices.synthetic.stereo import render_stereo_walk
+from devices.walk import Walk
+
+BINS_M = (1, 2, 3, 4)  # lower edges of the 1 m range bins
+
+
+def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[str, Any]:
+    """Depth errors, ground coverage and time of the backend on a rendered stereo pair."""
+    profile = load_profile("zedmini")
+    if width is not None:
+        profile = dataclasses.replace(
+            profile, stereo=dataclasses.replace(profile.stereo, width=width)
+        )
+    cam = ZedUvcCamera(
+        profile, device=str(pair / "sbs.avi"), calibration=calibration, realtime=False
+    )
+    walk = Walk.open(pair / "walk")
+    labels = load_label_set("assist")
+    ground = labels.role_ids("traversable") + labels.role_ids("curb")
+    errs: dict[int, list[np.ndarray]] = {b: [] for b in BINS_M}
+    disp_errs: list[np.ndarray] = []
+    valid = []
+    with cam:
+        for i, frame in enumerate(cam):
+            truth = walk.frame(i)
+            assert truth.labels is not None  # a synthetic walk has them
+            m1, m2 = cam.rectifier.maps[0]
+            gt = cv2.remap(truth.depth, m1, m2, cv2.INTER_NEAREST, borderValue=float("nan"))
+            lab = cv2.remap(truth.labels, m1, m2, cv2.INTER_NEAREST, borderValue=255)
+            near = np.isin(lab, ground) & (gt > 0.3) & (gt < 5.0)
+            if near.any():
+                valid.append(float(np.isfinite(frame.depth[near]).mean()))
+                seen = near & np.isfinite(frame.depth)
+                fb = cam.matcher.fb
+                disp_errs.append(np.abs(fb / frame.depth[seen] - fb / gt[seen]))
+            for b in BINS_M:
+                sel = (gt >= b) & (gt < b + 1) & np.isfinite(frame.depth)
+                errs[b].append(np.abs(frame.depth[sel] - gt[sel]) / gt[sel])
+        ms = cam.stereo_ms[2:] or cam.stereo_ms  # the first calls warm OpenCV up
+    size = cam.intrinsics.width, cam.intrinsics.height
+    return {
+        "width": size[0],
+        "height": size[1],
+        "matcher": profile.stereo.matcher,
+        "frames": len(valid),
+        "median_abs_error_pct": {
+            f"{b}-{b + 1} m": round(100 * float(np.median(np.concatenate(errs[b]))), 2)
+            if sum(len(e) for e in errs[b])
+            else None
+            for b in BINS_M
+        },
+        "ground_valid_within_5m_pct": round(100 * float(np.mean(valid)), 1) if valid else None,
+        # a robust standard deviation (1.4826 x the median absolute error) on that ground
+        "disparity_sigma_px": round(1.4826 * float(np.median(np.concatenate(disp_errs))), 3)
+        if disp_errs
+        else None,
+        "ms_median": round(statistics.median(ms), 2),
+        "ms_p90": round(float(np.percentile(ms, 90)), 2),
+    }
+
+
+def run(seed: int, frames: int, widths: list[int], progress: bool = True) -> dict[str, Any]:
+    """Render one stereo walk and measure the backend at each matching width."""
+    with tempfile.TemporaryDirectory(prefix="assist-stereo-bench-") as tmp:
+        pair = Path(tmp) / "pair"
+        render_stereo_walk(pair, "zedmini", seed, frames, progress=progress)
+        rows = [
+            accuracy(pair, pair / "SN1000.conf", w)
+            for w in tqdm(widths, desc="stereo bench", unit="width", disable=not progress)
+        ]
+    return {
+        "suite": "stereo",
+        "profile": "zedmini",
+        "eyes": "672x376 (ZED VGA), lossless side-by-side video",
+        "seed": seed,
+        "frames": frames,
+        "default_width": load_profile("zedmini").stereo.width,
+        "rows": rows,
+    }
+
+
+def report(res: dict[str, Any]) -> str:
+    lines = [
+        f"{'size':>9} {'matcher':>7} "
+        + " ".join(f"{k:>8}" for k in res["rows"][0]["median_abs_error_pct"])
+        + f" {'ground<5m':>9} {'disp sd':>7} {'ms med':>7} {'ms p90':>7}"
+    ]
+    for r in res["rows"]:
+        errs = " ".join(
+            f"{v:>7.2f}%" if v is not None else f"{'-':>8}"
+            for v in r["median_abs_error_pct"].values()
+        )
+        mark = " (default)" if r["width"] == res["default_width"] else ""
+        lines.append(
+            f"{r['width']:>4}x{r['height']:<4} {r['matcher']:>7} {errs} "
+            f"{r['ground_valid_within_5m_pct']:>8.1f}% {r['disparity_sigma_px']:>5.2f}px "
+            f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f}{mark}"
+        )
+    return "\n".join(lines)
