@@ -66,6 +66,19 @@ def _key(name: str, scale: float = 1.0) -> Callable[[Any], float | None]:
     return read
 
 
+def _stereo(key: str, bin_m: str | None = None) -> Callable[[Any], float | None]:
+    """A figure of the default matching width in an `assist bench --suite stereo` file."""
+
+    def read(d: dict[str, Any]) -> float | None:
+        row = next((r for r in d.get("rows", []) if r["width"] == d.get("default_width")), None)
+        if row is None:
+            return None
+        v = row[key][bin_m] if bin_m is not None else row[key]
+        return None if v is None else float(v)
+
+    return read
+
+
 def _default_architecture() -> str | None:
     """The model name in the shipped default's ONNX metadata."""
     from app.segment import DEFAULT_MODEL
@@ -179,6 +192,46 @@ ROWS = (
         lambda v: v <= 1.0,
         "",
     ),
+    *(
+        Row(
+            f"ZED without a GPU: stereo depth error {b}, median, of range",
+            "<= 3 %",
+            "stereo.json",
+            _stereo("median_abs_error_pct", b),
+            lambda v: v <= 3.0,
+        )
+        for b in ("1-2 m", "2-3 m", "3-4 m", "4-5 m")
+    ),
+    Row(
+        "ZED without a GPU: ground within 5 m with stereo depth",
+        ">= 80 %",
+        "stereo.json",
+        _stereo("ground_valid_within_5m_pct"),
+        lambda v: v >= 80.0,
+    ),
+    Row(
+        "ZED without a GPU: rectification + matching per frame (median)",
+        "<= 15 ms",
+        "stereo.json",
+        _stereo("ms_median"),
+        lambda v: v <= 15.0,
+        " ms",
+    ),
+    Row(
+        "ZED without a GPU: curbs/drop-offs warned >= 2 m ahead, stereo depth",
+        ">= 90 %",
+        "feedback_stereo.json",
+        _key("warned_fraction", 100.0),
+        lambda v: v >= 90.0,
+    ),
+    Row(
+        "ZED without a GPU: false warnings per minute, stereo depth",
+        "<= 1",
+        "feedback_stereo.json",
+        _key("false_warnings_per_min"),
+        lambda v: v <= 1.0,
+        "",
+    ),
 )
 
 COMMANDS = {
@@ -187,6 +240,8 @@ COMMANDS = {
     "bench_feedback_model.json": "assist bench --suite feedback --masks model --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback_model.json",
     "bench_feedback.json": "assist bench --suite feedback --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback.json",
     "bench_models.json": "assist bench --models erfpsp-seq ... --sizes 320x240 --backends ort-fp32 --json docs/results/bench_models.json",
+    "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
+    "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 450 --json docs/results/feedback_stereo.json",
 }
 
 

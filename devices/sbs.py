@@ -42,6 +42,25 @@ from devices.stereo import (
 NO_IMU = "none: the ground plane is taken from depth alone (this backend does not read an IMU)"
 
 
+#: Stereolabs' USB vendor id: the ZED's video, its HID sensors and its MCU report it.
+STEREOLABS_VENDOR = "2b03"
+
+
+def zed_serials(sysfs: Path = Path("/sys/bus/usb/devices")) -> list[str]:
+    """Serial numbers of attached Stereolabs USB devices (the camera's, as in SN<serial>.conf)."""
+    found = set()
+    for dev in sysfs.glob("*"):
+        try:
+            if (dev / "idVendor").read_text().strip() != STEREOLABS_VENDOR:
+                continue
+            serial = (dev / "serial").read_text().strip()
+        except OSError:
+            continue
+        if serial.isdigit():
+            found.add(serial)
+    return sorted(found)
+
+
 def calibration_folders() -> list[Path]:
     """Where a ZED's `SN<serial>.conf` is looked for, in order: $ASSIST_CALIBRATION_DIR,
     ~/.config/assist/calibration, and the ZED SDK's settings folder (/usr/local/zed/settings)."""
@@ -219,9 +238,13 @@ class ZedUvcCamera(SideBySideCamera):
     """A ZED Mini as a UVC stereo camera with its factory calibration (`zedmini-uvc`).
 
     resolution: VGA (672x376 per eye, the default) or HD720 (1280x720). The calibration is
-    `calibration` when given, else `SN<serial>.conf` (or the only SN*.conf) in
-    `calibration_folders()`.
+    `calibration` when given, else `SN<serial>.conf` in `calibration_folders()`, the serial
+    being `serial` or that of the one ZED attached (from sysfs), else the only SN*.conf there.
     """
+
+    @classmethod
+    def list_devices(cls) -> list[DeviceInfo]:
+        return [DeviceInfo(cls.name, s, "Stereolabs ZED (USB)") for s in zed_serials()]
 
     name = "zedmini-uvc"
     default_profile = "zedmini"
@@ -252,8 +275,12 @@ class ZedUvcCamera(SideBySideCamera):
     def calibration_file(self) -> Path:
         if self.calibration is not None:
             return self.calibration
+        serial = self.serial
+        if serial is None and not self._file:
+            attached = zed_serials()
+            serial = attached[0] if len(attached) == 1 else None
         try:
-            return find_zed_calibration(self.serial, calibration_folders())
+            return find_zed_calibration(serial, calibration_folders())
         except CalibrationError as exc:
             raise CameraError(str(exc)) from None
 

@@ -390,16 +390,15 @@ class StereoMatcher:
         slanted plane (the ground: disparity affine in the pixel position) into terraces whose
         edges look like small steps. A symmetric average keeps an affine function as it is and
         spreads the terraces out; the one-pixel gate keeps real depth edges."""
-        w = valid.astype(np.float32)
-        d0 = np.where(valid, disp, 0.0).astype(np.float32)
         k = self.smooth
         assert k is not None
-        num = cv2.boxFilter(d0, -1, k, normalize=False, borderType=cv2.BORDER_CONSTANT)
-        den = cv2.boxFilter(w, -1, k, normalize=False, borderType=cv2.BORDER_CONSTANT)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mean = num / den
-        keep = valid & (np.abs(mean - disp) < 1.0) & (den >= 0.5 * k[0] * k[1])
-        return np.where(keep, mean, disp)
+        w = valid.astype(np.float32)
+        num = cv2.boxFilter(cv2.multiply(disp, w), -1, k, borderType=cv2.BORDER_CONSTANT)
+        den = cv2.boxFilter(w, -1, k, borderType=cv2.BORDER_CONSTANT)  # share of valid pixels
+        mean = cv2.divide(num, cv2.max(den, 1e-6))
+        keep = (den >= 0.5) & (cv2.absdiff(mean, disp) < 1.0)
+        np.copyto(disp, mean, where=keep & valid)
+        return disp
 
     def depth(self, left_grey: np.ndarray, right_grey: np.ndarray) -> np.ndarray:
         """float32 HxW metres aligned to the rectified left image, NaN where invalid."""

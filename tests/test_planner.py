@@ -2,11 +2,20 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
 from devices.frame import Intrinsics
-from feedback.planner import PlannerConfig, Scene, Tracker, depth_hazards, plan, warm_up
+from feedback.planner import (
+    DepthNoise,
+    PlannerConfig,
+    Scene,
+    Tracker,
+    depth_hazards,
+    plan,
+    warm_up,
+)
 
 K = Intrinsics.from_fov(160, 120, 70.0, 55.0)
 HEIGHT, PITCH = 1.5, math.radians(20)
@@ -181,3 +190,38 @@ def test_warm_up_plans_its_made_up_frame_as_open_ground() -> None:
         assert abs(-s.plane.d - 1.4) < 0.02
         assert s.best_bearing_deg == pytest.approx(0.0, abs=5.0)
         assert s.hazards == []
+
+
+def test_depth_noise_raises_the_step_threshold_with_range() -> None:
+    noise = DepthNoise(fb_px_m=14.8, disparity_px=0.17)  # a ZED Mini matched 448 px wide
+    thr = noise.step_threshold_m(np.array([1.0, 2.0, 3.0, 4.0]), 1.5, 0.08)
+    assert thr[0] == 0.08  # near ground: the plain threshold
+    assert np.all(np.diff(thr[1:]) > 0) and thr[3] > 0.15  # far ground needs a bigger step
+    assert DepthNoise.from_meta({}) is None
+    assert DepthNoise.from_meta({"depth_noise": {"fb_px_m": 14.8, "disparity_px": 0.17}}) == noise
+
+
+def test_noisy_far_ground_is_no_drop_off_but_a_near_one_still_is() -> None:
+    rng = np.random.default_rng(1)
+    noise = DepthNoise(fb_px_m=14.8, disparity_px=0.17)
+
+    def terraces(depth: np.ndarray) -> np.ndarray:
+        """Disparity errors that stay put over patches, as a semi-global matcher's do."""
+        err = cv2.resize(rng.normal(0, 0.17, (12, 16)), (160, 120), interpolation=cv2.INTER_NEAREST)
+        with np.errstate(divide="ignore"):
+            return (14.8 / (14.8 / depth + err)).astype(np.float32)
+
+    depth, trav, _curb, _obst, g = scene()
+    false_with = false_without = 0
+    for _ in range(20):
+        noisy = terraces(depth)
+        for model in (noise, None):
+            s = plan(noisy, K, trav, None, None, gravity=g, noise=model)
+            false = s.nearest("dropoff") is not None or s.nearest("step") is not None
+            false_with += bool(false and model)
+            false_without += bool(false and not model)
+    assert false_without >= 15 and false_with <= false_without // 3, (false_with, false_without)
+    # a real drop-off near the walker is still found through the same noise
+    depth, trav, _curb, _obst, g = scene(drop_y=1.6, drop_m=0.2)
+    found = [plan(terraces(depth), K, trav, None, None, gravity=g, noise=noise) for _ in range(5)]
+    assert all(s.nearest("dropoff") is not None for s in found)

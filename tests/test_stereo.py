@@ -385,3 +385,19 @@ def test_cli_calibrate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert read_opencv_yaml(out).baseline_m == pytest.approx(0.063, rel=0.03)
     assert main(args) == 2  # an existing calibration is not overwritten
     assert "exists; give --overwrite" in capsys.readouterr().err
+
+
+def test_zed_serial_comes_from_sysfs(tmp_path: Path) -> None:
+    from devices.sbs import zed_serials
+
+    for name, vendor, serial in (
+        ("1-1", "2b03", "12345678"),
+        ("1-2", "8086", "999"),
+        ("1-3", "2b03", ""),
+    ):
+        dev = tmp_path / name
+        dev.mkdir()
+        (dev / "idVendor").write_text(vendor + "\n")
+        (dev / "serial").write_text(serial + "\n")
+    assert zed_serials(tmp_path) == ["12345678"]
+    assert zed_serials(tmp_path / "missing") == []
