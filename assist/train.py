@@ -118,8 +118,9 @@ class TrainConfig:
     init: InitConfig | None = spec(default=None)
     # Soft labels of a teacher beside the ground truth (knowledge distillation).
     distill: DistillConfig | None = spec(default=None)
-    # fp32, or bf16 autocast for the forward pass (the loss and the optimiser stay fp32).
-    precision: str = spec(default="fp32", choices=("fp32", "bf16"))
+    # fp32, or bf16 autocast for the forward pass (the loss and the optimiser stay fp32);
+    # auto: bf16 where the CPU computes it natively (AMX or AVX512-BF16), else fp32.
+    precision: str = spec(default="fp32", choices=("fp32", "bf16", "auto"))
     # Channels-last memory format for the model and its inputs.
     channels_last: bool = spec(default=False)
     batch_size: int = spec(default=8, range=(1, 4096))
@@ -230,6 +231,23 @@ def distill_loss(
     logp = F.log_softmax(logits / temperature, dim=1)
     per_pixel = -(soft * logp).sum(1)
     return per_pixel[seen].mean() * temperature**2
+
+
+def native_bf16(cpuinfo: Path = Path("/proc/cpuinfo")) -> bool:
+    """Whether this CPU computes bf16 natively (AMX or AVX512-BF16); elsewhere torch emulates
+    it, and a bf16 training step is slower than fp32 (measured: about 3x on an AVX2 EPYC)."""
+    try:
+        flags = cpuinfo.read_text()
+    except OSError:
+        return False
+    return any(f in flags.split() for f in ("amx_bf16", "avx512_bf16"))
+
+
+def resolve_precision(precision: str) -> str:
+    """The recipe's precision, with `auto` made fp32 or bf16 for this CPU."""
+    if precision != "auto":
+        return precision
+    return "bf16" if native_bf16() else "fp32"
 
 
 def prepare_synthetic(cfg: SyntheticConfig, progress: bool) -> list[Path]:
@@ -408,6 +426,9 @@ def train(
         else model
     )
     global_epoch = len(history)
+    bf16 = resolve_precision(cfg.precision) == "bf16"
+    if main and progress:
+        print(f"precision: {'bf16 autocast' if bf16 else 'fp32'} (recipe: {cfg.precision})")
     for si in range(start_stage, len(stages)):
         stage = stages[si]
         if isinstance(model, ERFPSPNet):
@@ -442,7 +463,7 @@ def train(
                 x, y = batch[0], batch[1]
                 if cfg.channels_last:
                     x = x.contiguous(memory_format=torch.channels_last)
-                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.precision == "bf16"):
+                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                     logits = ddp(x)
                 logits = logits.float()
                 if logits.shape[-2:] != y.shape[-2:]:  # encoder stage: labels at 1/8 resolution

@@ -183,3 +183,15 @@ def test_camvid_loader_maps_onto_the_product_labels() -> None:
     present = set(np.unique(lab).tolist())
     assert LABELS.id_of("road") in present and present <= set(range(len(LABELS.classes))) | {255}
     assert LABELS.id_of("curb") not in present  # CamVid has no curb class
+
+
+def test_precision_auto_takes_bf16_only_where_the_cpu_has_it(tmp_path: Path) -> None:
+    from assist.train import native_bf16, resolve_precision
+
+    amx, avx2 = tmp_path / "amx", tmp_path / "avx2"
+    amx.write_text("flags\t\t: fpu sse avx2 avx512f amx_bf16 amx_tile\n")
+    avx2.write_text("flags\t\t: fpu sse avx2 fma\n")
+    assert native_bf16(amx) and not native_bf16(avx2)
+    assert not native_bf16(tmp_path / "missing")
+    assert resolve_precision("fp32") == "fp32" and resolve_precision("bf16") == "bf16"
+    assert resolve_precision("auto") == ("bf16" if native_bf16() else "fp32")

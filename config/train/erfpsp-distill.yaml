@@ -6,9 +6,10 @@
 #   assist export runs/erfpsp-distill/best.pt --out config/models/erfpsp-distill.onnx
 # The loss is the paper's focal loss on the ground truth (CamVid, synthetic walks; pixels they
 # leave unlabelled take the teacher's class where it is confident) plus a soft-label term to the
-# teacher's probabilities. bf16 autocast with channels-last: a training step of this model at
-# 320x240, batch 16, took 2.0 s against 3.0 s in fp32 on these 2 cores. 2 encoder epochs and
-# 11 full ones of 800 crops: about 60 minutes on the 2 cores.
+# teacher's probabilities. bf16 autocast with channels-last where the CPU has native bf16 (`auto`):
+# a training step of this model at 320x240, batch 16, took 2.0 s against 3.0 s in fp32 on 2 AMX
+# cores; without AMX or AVX512-BF16, bf16 is emulated and slower than fp32, so auto keeps fp32.
+# 2 encoder epochs and 11 full ones of 800 crops: about 60 minutes on the 2 AMX cores.
 model: erfpsp-seq
 label_set: assist
 width: 320
@@ -23,7 +24,7 @@ samples_per_epoch: 800
 workers: 2
 seed: 0
 val_max: 0
-precision: bf16
+precision: auto
 channels_last: true
 distill:
   cache: assist-data/teacher/espnetv2-s2

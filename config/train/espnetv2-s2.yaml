@@ -4,8 +4,9 @@
 # Run offline at 640x480 (the zero-shot model is much weaker at 320x240: scale), it labels the
 # training images for the distilled ERF-PSPNet (config/train/erfpsp-distill.yaml). Cityscapes'
 # classes are mapped onto the assist set so the pretrained classifier rows are kept; curb,
-# crosswalk and obstacle start fresh and are learnt from the synthetic walks. About 45 minutes (6 epochs of 400 crops)
-# on 2 cores with bf16 autocast (1.7x faster than fp32 for this model's training step here).
+# crosswalk and obstacle start fresh and are learnt from the synthetic walks. 6 epochs of 400 crops:
+# about 35 minutes on 2 AMX cores with bf16 autocast (1.7x faster than fp32 there); `auto` keeps
+# fp32 on a CPU without native bf16 (on an AVX2 EPYC a bf16 step took 3x as long as fp32).
 model: espnetv2-s2
 label_set: assist
 width: 640
@@ -17,7 +18,7 @@ samples_per_epoch: 400
 workers: 2
 seed: 0
 val_max: 0
-precision: bf16
+precision: auto
 init:
   # ESPNetv2 s = 2.0 on Cityscapes (MIT code; Cityscapes terms: non-commercial research use).
   weights: ../shared/weights/espnetv2-cityscapes/espnetv2_s_2.0_city_1024x512.pth
