@@ -18,6 +18,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import stat
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -108,6 +109,25 @@ def _write_atomic(path: Path, data: bytes) -> None:
     with open(tmp, "wb") as fh:
         fh.write(data)
     os.replace(tmp, path)
+
+
+#: A frame file larger than this is no frame of a walk (an 8192x8192 PNG is about 200 MB).
+MAX_FRAME_BYTES = 256 * 2**20
+
+
+def _read_frame_file(path: Path, root: Path) -> bytes:
+    """A frame file's bytes, if it is a regular file inside the walk folder and of a sane size.
+
+    A symlink to /dev/zero, a FIFO or a file outside the walk would hang or exhaust a reader;
+    they raise ValueError (and FileNotFoundError where nothing is there)."""
+    st = path.stat()  # follows links; FileNotFoundError when missing
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError("not a regular file (a device, FIFO or folder); expected an image file")
+    if path.is_symlink() and not path.resolve().is_relative_to(root.resolve()):
+        raise ValueError(f"links outside the walk folder (to {path.resolve()})")
+    if st.st_size > MAX_FRAME_BYTES:
+        raise ValueError(f"{st.st_size} bytes; a frame file is at most {MAX_FRAME_BYTES} bytes")
+    return path.read_bytes()
 
 
 def _encode(ext: str, image: np.ndarray, params: list[int] | None = None) -> bytes:
@@ -297,6 +317,7 @@ class Walk:
     imu: dict[int, np.ndarray] = field(default_factory=dict)
     poses: dict[int, np.ndarray] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    _label_lut: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def open(cls, path: Path | str) -> Walk:
@@ -325,9 +346,16 @@ class Walk:
             )
         elif not meta.complete:
             walk.notes.append("walk.yaml marks the recording incomplete (recorder stopped early)")
-        walk.imu = {
-            int(r[0]): np.array(r[2:5], float) for r in cls._read_rows(path / "imu.csv", IMU_HEADER)
-        }
+        walk.imu = {}
+        for lineno, r in enumerate(cls._read_rows(path / "imu.csv", IMU_HEADER), start=2):
+            g = np.array(r[2:5], float)
+            norm = float(np.linalg.norm(g))
+            if not (np.all(np.isfinite(g)) and 0.5 <= norm <= 1.5):
+                raise WalkError(
+                    f"{path / 'imu.csv'}: line {lineno}: gravity ({', '.join(f'{v:g}' for v in g)}) "
+                    "is not a unit vector; expected gx,gy,gz of length 1"
+                )
+            walk.imu[int(r[0])] = g / norm
         walk.poses = {
             int(r[0]): _pose_from_row(r[2:9])
             for r in cls._read_rows(path / "poses.csv", POSES_HEADER)
@@ -391,15 +419,35 @@ class Walk:
         ext = self.meta.color_format if kind == "color" else "png"
         return self.path / kind / f"{index:06d}.{ext}"
 
+    def _label_ok(self) -> np.ndarray:
+        """bool (256,): which label ids the walk's label set allows (all, for an unknown set)."""
+        if self._label_lut is None:
+            from devices.labels import load_label_set
+
+            lut = np.ones(256, bool)
+            try:
+                ls = load_label_set(str(self.meta.labels))
+            except (ConfigError, OSError, ValueError):
+                pass  # a label set this install does not ship: ids cannot be checked
+            else:
+                lut[:] = False
+                lut[[c.id for c in ls.classes if 0 <= c.id < 256]] = True
+                if 0 <= ls.ignore_index < 256:
+                    lut[ls.ignore_index] = True
+            self._label_lut = lut
+        return self._label_lut
+
     def _read_image(self, kind: str, index: int, flags: int) -> np.ndarray:
         path = self.file(kind, index)
         rel = path.relative_to(self.path)
         try:
-            data = path.read_bytes()
+            data = _read_frame_file(path, self.path)
         except FileNotFoundError:
             raise WalkError(
                 f"{self.path}: {rel}: missing (frame {index} is listed in timestamps.csv)"
             ) from None
+        except ValueError as exc:
+            raise WalkError(f"{self.path}: {rel}: {exc}") from None
         if path.suffix == ".png" and not data.rstrip(b"\0").endswith(b"IEND\xaeB`\x82"):
             raise WalkError(f"{self.path}: {rel}: truncated PNG ({len(data)} bytes, no IEND chunk)")
         if path.suffix == ".jpg" and not data.rstrip(b"\0").endswith(b"\xff\xd9"):
@@ -436,6 +484,13 @@ class Walk:
             if ids.ndim != 2:
                 raise WalkError(
                     f"{self.path}: {self.file('labels', index).relative_to(self.path)}: labels must be single-channel"
+                )
+            bad = ids.max() > 255 or not self._label_ok()[ids.astype(np.uint8)].all()
+            if bad:
+                found = sorted(set(np.unique(ids).tolist()) - set(np.flatnonzero(self._label_ok())))
+                raise WalkError(
+                    f"{self.path}: {self.file('labels', index).relative_to(self.path)}: label ids "
+                    f"{found[:5]} are not in label set '{self.meta.labels}' (nor its ignore index)"
                 )
             ids = ids.astype(np.uint8)
         imu = Imu(gravity=self.imu[index]) if index in self.imu else None

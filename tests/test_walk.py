@@ -208,3 +208,56 @@ def test_summary_reports_depth_range(small_walk: Path) -> None:
     lo, hi = s["depth_range_m"]
     assert 0.2 <= lo < hi <= 10.0
     assert s["intrinsics"]["width"] == 160 and s["frames"] == 6
+
+
+def test_frame_files_must_be_regular_files_inside_the_walk(
+    tmp_path: Path, small_walk: Path
+) -> None:
+    import os
+
+    walk_dir = damaged(tmp_path, small_walk)
+    color = walk_dir / "color"
+    ext = sorted(color.iterdir())[0].suffix
+    (color / f"000001{ext}").unlink()
+    (color / f"000001{ext}").symlink_to("/dev/zero")  # would read forever
+    (color / f"000002{ext}").unlink()
+    os.mkfifo(color / f"000002{ext}")  # would block forever
+    outside = tmp_path / "elsewhere.png"
+    shutil.copy(walk_dir / "depth" / "000003.png", outside)
+    (walk_dir / "depth" / "000003.png").unlink()
+    (walk_dir / "depth" / "000003.png").symlink_to(outside)
+    walk = Walk.open(walk_dir)
+    with pytest.raises(WalkError, match=r"color/000001.*not a regular file"):
+        walk.frame(1)
+    with pytest.raises(WalkError, match=r"color/000002.*not a regular file"):
+        walk.frame(2)
+    with pytest.raises(WalkError, match=r"depth/000003.png: links outside the walk folder"):
+        walk.frame(3)
+    problems: list[FrameProblem] = []
+    assert [f.index for f in walk.frames(problems)] == [0, 4, 5]
+
+
+def test_gravity_must_be_a_unit_vector(tmp_path: Path, small_walk: Path) -> None:
+    walk_dir = damaged(tmp_path, small_walk)
+    lines = (walk_dir / "imu.csv").read_text().splitlines()
+    index, t = lines[2].split(",")[:2]
+    lines[2] = f"{index},{t},0,0,0"
+    (walk_dir / "imu.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(
+        WalkError, match=r"imu.csv: line 3: gravity \(0, 0, 0\) is not a unit vector"
+    ):
+        Walk.open(walk_dir)
+
+
+def test_label_ids_must_be_in_the_label_set(tmp_path: Path, small_walk: Path) -> None:
+    walk_dir = damaged(tmp_path, small_walk)
+    path = walk_dir / "labels" / "000004.png"
+    ids = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    ids[:2, :2] = 77
+    cv2.imwrite(str(path), ids)
+    walk = Walk.open(walk_dir)
+    with pytest.raises(
+        WalkError, match=r"labels/000004.png: label ids \[77\] are not in label set"
+    ):
+        walk.frame(4)
+    assert walk.frame(3).labels is not None
