@@ -408,6 +408,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     outputs += ["haptics.jsonl"] if profile.modalities.haptics else []
     print(format_summary(res))
     print(f"wrote {', '.join(outputs)} to {opts.out}")
+    skipped = res.summary["faults"].get("corrupt_frames", 0)
+    if res.summary["frames_captured"] == 0 and skipped:
+        print(
+            f"assist: error: no frame of {args.walk or args.camera} could be read ({skipped} "
+            f"skipped; the first reasons are in {opts.out / 'events.jsonl'})",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

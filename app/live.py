@@ -288,6 +288,12 @@ class LiveLoop:
 
     # -- logging ---------------------------------------------------------------------------
 
+    def _skipped_by_camera(self, cam: Any) -> None:
+        """Count and log the frames the camera skipped itself, as the loop's own skips are."""
+        for problem in _drain(cam):
+            self.counts["corrupt_frames"] += 1
+            self.event("warning", "camera", f"corrupt frame skipped ({problem})")
+
     def event(self, level: str, source: str, message: str) -> None:
         """Log and surface one problem (stderr for warnings and errors, events.jsonl always)."""
         self.counts[f"{source}_{level}"] += 1
@@ -349,6 +355,7 @@ class LiveLoop:
                     _close_quietly(cam)
                     return
             except EndOfStream:
+                self._skipped_by_camera(cam)
                 break
             except (FrameError, WalkError) as exc:  # one bad frame: skip it, keep the camera
                 self.counts["corrupt_frames"] += 1
@@ -364,6 +371,7 @@ class LiveLoop:
                 cam, attempt = None, 1
                 self.stop_event.wait(BACKOFF_S[0])
                 continue
+            self._skipped_by_camera(cam)
             problem = _frame_problem(frame)
             if problem is not None:
                 self.counts["corrupt_frames"] += 1
@@ -1128,6 +1136,16 @@ class LiveLoop:
             },
             "notices": self.notices,
         }
+
+
+def _drain(cam: Any) -> list[str]:
+    """Frames a camera skipped by itself (replay skips unreadable files), taken from it."""
+    problems = getattr(cam, "problems", None)
+    if not isinstance(problems, list) or not problems:
+        return []
+    taken = list(problems)
+    problems.clear()
+    return taken
 
 
 def _plan(f: Frame, seg: Any) -> Scene:

@@ -214,3 +214,26 @@ def test_record_on_a_full_disk_says_so_and_keeps_what_it_wrote(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "recording stopped: disk full" in err[0], err
     assert len(Walk.open(out)) == 3  # the frames before the full disk are kept and readable
+
+
+def test_replay_skips_count_as_faults_and_an_unreadable_walk_fails(
+    tmp_path: Path, small_walk: Path
+) -> None:
+    import json
+
+    walk = tmp_path / "w"
+    shutil.copytree(small_walk, walk)
+    colour = sorted((walk / "color").iterdir())
+    for f in colour[1:3]:
+        f.write_bytes(b"junk")
+    out = tmp_path / "some"
+    assert main(["run", "--walk", str(walk), "--fast", "--no-video", "--out", str(out), "-q"]) == 0
+    latency = json.loads((out / "latency.json").read_text())
+    assert latency["faults"]["corrupt_frames"] == 2 and latency["frames_captured"] == 4
+    events = (out / "events.jsonl").read_text()
+    assert events.count("corrupt frame skipped") == 2 and colour[1].name in events
+    for f in colour:
+        f.write_bytes(b"junk")
+    out = tmp_path / "none"
+    assert main(["run", "--walk", str(walk), "--fast", "--no-video", "--out", str(out), "-q"]) == 1
+    assert json.loads((out / "latency.json").read_text())["faults"]["corrupt_frames"] == 6
