@@ -72,7 +72,7 @@ from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
 from feedback.output import LiveOutput, Tee, open_live_output
-from feedback.planner import DepthNoise, Scene, Tracker, depth_hazards, plan
+from feedback.planner import DepthNoise, Scene, Tracker, depth_hazards, ground_depth, plan
 from feedback.planner import warm_up as warm_up_planner
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer, SpeechThread
@@ -651,7 +651,14 @@ class LiveLoop:
                         why = job.error and "vision stopped, stop and wait"
                         if job.seg is not None:
                             valid = float(np.isfinite(f.depth[::4, ::4]).mean())
-                            if valid < MIN_DEPTH_VALID:
+                            rgb_only = (
+                                _rgb_only_ground(f, job.seg) if valid < MIN_DEPTH_VALID else None
+                            )
+                            if rgb_only is not None:
+                                f = rgb_only
+                                self.counts["rgb_only_frames"] += 1
+                                self.notice(RGB_ONLY_NOTICE)
+                            if valid < MIN_DEPTH_VALID and rgb_only is None:
                                 why = "no depth, stop and wait"
                                 self.counts["no_depth_frames"] += 1
                             else:
@@ -1129,6 +1136,7 @@ class LiveLoop:
                 )
             },
             "depth_only": {"checks": c["depth_checks"], "cues": c["depth_cues"]},
+            "rgb_only_frames": c["rgb_only_frames"],
             "cpu_ms_per_frame": self._cpu_per_frame(processed, wall_s),
             "audio": {
                 "live": self._live is not None,
@@ -1136,6 +1144,26 @@ class LiveLoop:
             },
             "notices": self.notices,
         }
+
+
+#: Said once when a camera without depth (RGB-only glasses) is guided from segmentation alone.
+RGB_ONLY_NOTICE = (
+    "RGB only: guiding from the segmentation on the ground plane (mounting height and gravity); "
+    "obstacles are not detected without depth"
+)
+
+
+def _rgb_only_ground(f: Frame, seg: Any) -> Frame | None:
+    """A frame from a camera without depth (meta "degraded" with a mount and gravity), its
+    depth made from the ground plane for the pixels segmented as walkable or curb: the planner
+    then finds the walkable bearing and the curbs of the curb class; everything else stays
+    unseen, so obstacles end the free space where they hide the ground, but are not detected."""
+    mount = f.meta.get("mount")
+    if not (f.meta.get("degraded") and isinstance(mount, dict) and f.imu is not None):
+        return None
+    ground = ground_depth(f.intrinsics, f.imu.gravity, float(mount["height_m"]))
+    depth = np.where(seg.traversable | seg.curb, ground, np.float32(np.nan)).astype(np.float32)
+    return dataclasses.replace(f, depth=depth)
 
 
 def _drain(cam: Any) -> list[str]:

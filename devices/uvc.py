@@ -97,8 +97,9 @@ class GlassesCamera(Camera):
             self.depth_source.open()
         self._index = 0
         pitch = math.radians(self.profile.mount.pitch_deg)
-        # gravity in the camera frame for a camera pitched down by `pitch` (no roll): y down, z forward
-        self._assumed_gravity = np.array([0.0, math.cos(pitch), -math.sin(pitch)])
+        # gravity in the camera frame for a camera pitched down by `pitch` (no roll): y down, z
+        # forward, so a camera looking down has gravity partly along +z
+        self._assumed_gravity = np.array([0.0, math.cos(pitch), math.sin(pitch)])
 
     def read(self) -> Frame:
         if self._cap is None:

@@ -327,6 +327,24 @@ def _step_rows(cfg: PlannerConfig, n_f: int, plane: Plane, noise: DepthNoise | N
     return noise.step_threshold_m(np.hypot(forward, height), height, cfg.step_m)
 
 
+def ground_depth(
+    K: Intrinsics, gravity: np.ndarray, height_m: float, max_m: float = 12.0
+) -> np.ndarray:
+    """The depth each pixel would have if it saw flat ground `height_m` below the camera.
+
+    For an RGB-only camera: with the mounting height and the gravity direction (unit, camera
+    frame, pointing down) every ray below the horizon meets the ground at z = height / (ray . g)
+    for the ray (x, y, 1). float32 HxW metres; NaN at and above the horizon and beyond `max_m`.
+    """
+    g = np.asarray(gravity, float) / float(np.linalg.norm(gravity))
+    rx, ry = K.rays()
+    along = rx * np.float32(g[0]) + ry * np.float32(g[1]) + np.float32(g[2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        depth = np.where(along > 1e-3, np.float32(height_m) / along, np.nan).astype(np.float32)
+    depth[~(depth <= max_m)] = np.nan
+    return depth
+
+
 def warm_up(K: Intrinsics | None = None, cfg: PlannerConfig | None = None) -> Scene:
     """Plan one made-up frame (flat ground 1.4 m below a camera pitched 20 deg down; a 160x120
     camera with a 70x55 deg field unless `K`) and check its depth alone, before a walk starts.

@@ -33,6 +33,7 @@ def test_rgb_only_mode_says_it_is_degraded(tmp_path: Path, small_walk: Path) -> 
         "glasses"
     ).intrinsics(160, 120)
     assert f.imu is not None and f.imu.gravity[1] > 0.9  # pitched down: gravity mostly along +y
+    assert f.imu.gravity[2] > 0.2  # and partly forward (the camera looks down)
     assert f.meta["mount"] == {"height_m": 1.62, "pitch_deg": 14.0}
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from app.cli import SAMPLE_WALK, main
-from app.live import DropQueue, LiveLoop, RunOptions
+from app.live import RGB_ONLY_NOTICE, DropQueue, LiveLoop, RunOptions
 from devices.camera import Camera, CameraError
 from devices.frame import Frame, FrameError
 from devices.labels import load_label_set
@@ -74,6 +74,9 @@ class LiveFake(Camera):
         a, b = s.get("nan_depth", (1e9, 1e9))
         if a <= now < b:
             f.depth = np.full_like(f.depth, np.nan)
+        if s.get("rgb_only"):  # smart glasses without depth: what devices/uvc.py delivers
+            f.depth = np.full_like(f.depth, np.nan)
+            f.meta.update(degraded="rgb-only", mount={"height_m": 1.55, "pitch_deg": 12.0})
         return f
 
     def close(self) -> None:
@@ -590,3 +593,12 @@ def test_a_hung_model_is_announced_within_1_5_s(tmp_path: Path) -> None:
     lost = _first(cues, "lost", 0.9)
     assert lost["text"].startswith("vision stopped")  # not "camera lost"
     assert lost["fault_s"] - 1.0 <= 1.5
+
+
+def test_rgb_only_camera_is_guided_from_the_ground_plane(tmp_path: Path) -> None:
+    summary, cues, _ = run_with_faults(tmp_path, seconds=4.0, rgb_only=True)
+    texts = [c["text"] for c in cues]
+    assert summary["rgb_only_frames"] > 0 and summary["faults"]["no_depth_frames"] == 0
+    assert not any("no depth" in t for t in texts)  # no stop on every frame
+    assert {"direction", "curb"} & {c["kind"] for c in cues}, texts
+    assert RGB_ONLY_NOTICE in summary["notices"]  # said once

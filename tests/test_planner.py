@@ -13,6 +13,7 @@ from feedback.planner import (
     Scene,
     Tracker,
     depth_hazards,
+    ground_depth,
     plan,
     warm_up,
 )
@@ -225,3 +226,15 @@ def test_noisy_far_ground_is_no_drop_off_but_a_near_one_still_is() -> None:
     depth, trav, _curb, _obst, g = scene(drop_y=1.6, drop_m=0.2)
     found = [plan(terraces(depth), K, trav, None, None, gravity=g, noise=noise) for _ in range(5)]
     assert all(s.nearest("dropoff") is not None for s in found)
+
+
+def test_ground_depth_is_the_flat_ground_seen_by_the_camera() -> None:
+    depth, trav, _curb, _obst, g = scene()  # exact flat ground, 1.5 m below, 20 deg down
+    ground = ground_depth(K, g, HEIGHT)
+    both = np.isfinite(depth) & np.isfinite(ground)
+    assert both.sum() > 0.4 * depth.size
+    np.testing.assert_allclose(ground[both], depth[both], rtol=1e-4)
+    assert np.isnan(ground[0]).all()  # the top rows look above the horizon
+    # RGB-only guidance: the walkable mask on that ground plans like true depth
+    s = plan(np.where(trav, ground, np.nan).astype(np.float32), K, trav, None, None, gravity=g)
+    assert s.ok and s.best_bearing_deg is not None and abs(s.best_bearing_deg) < 5
