@@ -574,6 +574,11 @@ class LiveLoop:
         if cap is not None and cue.kind != "lost" and id(cue) not in self._tick_cues:
             self.glass_to_cue.append((now - cap) * 1000.0)
 
+    def _cue_silent(self, cue: Cue, why: str) -> None:
+        """A cue reached no output (`CueRenderer.on_silent`): logged and counted, not timed."""
+        self.counts["undelivered_cues"] += 1
+        self.event("warning", "output", f"{cue.kind} cue '{cue.text}' not delivered ({why})")
+
     def _note_capture(self, index: int, cap: float) -> None:
         """Frame `index`'s capture stamp, for its cues' glass-to-cue; the latest 512 kept (the
         depth-only checks note frames the model skips, so more can come than are planned)."""
@@ -614,7 +619,9 @@ class LiveLoop:
         elif o.haptics is not None:
             self.notice(f"profile '{p.name}' has haptics off: the --haptics device stays unused")
         out_haptics: Sink = haptics if timed is None else Fanout([haptics, timed])
-        renderer = CueRenderer(p, sounds, out_haptics, on_output=self._cue_out)
+        renderer = CueRenderer(
+            p, sounds, out_haptics, on_output=self._cue_out, on_silent=self._cue_silent
+        )
         haptics_down = False
         speaker = SpeechThread(renderer) if p.modalities.speech else None
         self._live = live
@@ -1109,6 +1116,7 @@ class LiveLoop:
             "stages_ms": stages,
             "glass_to_cue_ms": percentiles(self.glass_to_cue),
             "lost_cues": self.lost_delays,
+            "undelivered_cues": c["undelivered_cues"],
             "cues": len(self.cues),
             "cues_by_kind": kinds,
             "dropped": {

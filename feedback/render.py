@@ -34,7 +34,9 @@ class CueRenderer:
     """Renders cues and scenes into `sounds` and `haptics` for one profile.
 
     `on_output(cue)` is called once per cue, the moment its first sound or pulse is handed
-    to an output (the live loop measures glass-to-cue latency there).
+    to an output (the live loop measures glass-to-cue latency there); `on_silent(cue, why)`
+    when a cue reached no output at all (speech was its only one and no speech engine works),
+    so it is logged as undelivered instead of counted as heard.
     """
 
     def __init__(
@@ -45,12 +47,14 @@ class CueRenderer:
         motors: int = HAPTIC_MOTORS,
         on_output: Callable[[Cue], None] | None = None,
         speak: Callable[[Cue, float, bool], None] | None = None,
+        on_silent: Callable[[Cue, str], None] | None = None,
     ) -> None:
         self.p = profile
         self.sounds = sounds
         self.haptics = haptics
         self.motors = motors
         self.on_output = on_output
+        self.on_silent = on_silent
         self.speak = speak or self.speak_now  # SpeechThread puts its own here
         self._next_tone = 0.0
 
@@ -77,9 +81,11 @@ class CueRenderer:
         """Synthesise and mix `c.text` at t_s (blocking; cached per phrase); `first`: this
         speech is the cue's first output."""
         p = self.p
-        self.sounds.add_speech(t_s, c.text, p.speech_rate_wpm, p.voice, p.speech_gain_db)
-        if first and self.on_output is not None:
+        spoken = self.sounds.add_speech(t_s, c.text, p.speech_rate_wpm, p.voice, p.speech_gain_db)
+        if first and spoken > 0 and self.on_output is not None:
             self.on_output(c)
+        elif first and spoken == 0 and self.on_silent is not None:
+            self.on_silent(c, "no speech engine")
 
     def frame(self, scene: Scene, t_s: float) -> None:
         """The continuous sonification for one frame's scene (rate-limited by itself)."""

@@ -145,3 +145,38 @@ def test_the_safety_earcons_differ() -> None:
     sounds = {k: earcon(k) for k in ("stop", "lost", "obstacle", "curb", "dropoff")}
     lengths = {k: len(v) for k, v in sounds.items()}
     assert len(set(lengths.values())) == len(lengths)  # five distinct patterns
+
+
+def test_a_speech_only_cue_without_a_speech_engine_is_undelivered(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A direction cue whose only output is speech: not counted as heard, reported silent."""
+    import dataclasses
+
+    import feedback.audio
+    from feedback.audio import SpeechUnavailable
+    from feedback.profile import load_feedback_profile
+    from feedback.render import CueRenderer
+    from feedback.scheduler import Cue
+
+    def no_speech(*_args: object) -> np.ndarray:
+        raise SpeechUnavailable("no speech engine here")
+
+    p = load_feedback_profile("default")
+    p = dataclasses.replace(
+        p, modalities=dataclasses.replace(p.modalities, sound=False, speech=True)
+    )
+    cue = Cue(0.0, 0, "direction", 10.0, None, "slightly right", 0)
+    for broken in (False, True):
+        if broken:
+            monkeypatch.setattr(feedback.audio, "speech", no_speech)
+        heard: list[Cue] = []
+        silent: list[tuple[Cue, str]] = []
+        r = CueRenderer(
+            p,
+            Mixer(p.volume_db, p.balance),
+            on_output=heard.append,
+            on_silent=lambda c, why, out=silent: out.append((c, why)),
+        )
+        r.cue(cue, 0.0)
+        assert (heard, silent) == (([], [(cue, "no speech engine")]) if broken else ([cue], []))
