@@ -657,6 +657,8 @@ class LiveLoop:
                         fb0 = time.perf_counter()
                         why = job.error and "vision stopped, stop and wait"
                         if job.seg is not None:
+                            if isinstance(f.meta.get("gravity"), str):  # no or assumed IMU
+                                self.notice(f"gravity: {f.meta['gravity']}")
                             valid = float(np.isfinite(f.depth[::4, ::4]).mean())
                             rgb_only = (
                                 _rgb_only_ground(f, job.seg) if valid < MIN_DEPTH_VALID else None

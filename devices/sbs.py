@@ -11,8 +11,8 @@ an OpenCV stereo calibration (`assist calibrate` makes one).
 frame rate (as live) unless `realtime` is off, and ends with EndOfStream. Frames carry the
 rectified left image, depth in metres aligned to it (NaN where invalid) and the rectified
 intrinsics. The ZED Mini's IMU is a USB HID device that this backend does not read: frames
-have no gravity and the planner takes the ground plane from depth alone (said once, in
-`meta["gravity"]`).
+have no gravity and the planner takes the ground plane from depth alone (each frame says so in
+`meta["gravity"]`, the live loop once among its notices).
 """
 
 from __future__ import annotations

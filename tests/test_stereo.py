@@ -7,6 +7,7 @@ video gives far worse depth).
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -357,6 +358,8 @@ def test_cli_synth_stereo_run_and_record(
     assert main(["run", "--camera", "zedmini", "--device", video, "--calibration", conf,
                  "--fast", "--no-video", "--out", str(out), "-q"]) == 0  # fmt: skip
     assert (out / "cues.jsonl").is_file() and (out / "latency.json").is_file()
+    notices = json.loads((out / "latency.json").read_text())["notices"]
+    assert any("depth alone" in n for n in notices)  # no IMU: said once
     # a walk recorded through the backend keeps its depth noise for the planner on replay
     walk = tmp_path / "rec"
     assert main(["record", "--camera", "zedmini-uvc", "--device", video, "--calibration", conf,
