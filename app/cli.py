@@ -824,6 +824,27 @@ def cmd_segment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _device_arguments(p: argparse.ArgumentParser) -> None:
+    """The options that pick a live camera's device, shared by `run` and `record`."""
+    p.add_argument("--serial", help="live cameras: serial number of the device to open")
+    p.add_argument(
+        "--playback",
+        help="d435/zedmini/zed/oakd: a recording (.db3/.bag, .svo, OAK folder) instead of a "
+        "live camera",
+    )
+    p.add_argument(
+        "--device",
+        default="0",
+        help="glasses and the *-uvc stereo cameras: UVC device index or path, or a video file [0]",
+    )
+    p.add_argument(
+        "--calibration",
+        help="zedmini/zed without the ZED SDK, stereo-uvc: the pair's calibration, a ZED "
+        "SN<serial>.conf or an OpenCV stereo YAML (assist calibrate) [a ZED's is looked up "
+        "by --serial; see docs/cameras.md]",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="assist",
@@ -870,19 +891,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--camera-profile", help="camera profile for live and synthetic cameras")
     p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
-    p.add_argument("--serial", help="live cameras: serial number of the device to open")
-    p.add_argument("--playback", help="d435/zedmini/zed/oakd: a recording instead of a live camera")
-    p.add_argument(
-        "--device",
-        default="0",
-        help="glasses and the *-uvc stereo cameras: UVC device index or path, or a video file [0]",
-    )
-    p.add_argument(
-        "--calibration",
-        help="zedmini/zed without the ZED SDK, stereo-uvc: the pair's calibration, a ZED "
-        "SN<serial>.conf or an OpenCV stereo YAML (assist calibrate) [a ZED's is looked up "
-        "by --serial; see docs/cameras.md]",
-    )
+    _device_arguments(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(fn=cmd_run)
 
@@ -978,22 +987,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--walk", help="replay: the walk folder or .mcap to play")
     p.add_argument("--profile", help="camera profile (synthetic, d435)")
     p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
-    p.add_argument("--serial", help="live cameras: serial number of the device to open")
-    p.add_argument(
-        "--playback",
-        help="d435/zedmini/zed/oakd: a recording (.db3/.bag, .svo, OAK folder) instead of a live camera",
-    )
-    p.add_argument(
-        "--device",
-        default="0",
-        help="glasses and the *-uvc stereo cameras: UVC device index or path, or a video file [0]",
-    )
-    p.add_argument(
-        "--calibration",
-        help="zedmini/zed without the ZED SDK, stereo-uvc: the pair's calibration, a ZED "
-        "SN<serial>.conf or an OpenCV stereo YAML (assist calibrate) [a ZED's is looked up "
-        "by --serial; see docs/cameras.md]",
-    )
+    _device_arguments(p)
     p.add_argument("--frames", type=_count, help="stop after this many frames")
     p.add_argument("--seconds", type=_duration, help="stop after this many seconds")
     p.add_argument(

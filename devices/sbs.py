@@ -242,10 +242,6 @@ class ZedUvcCamera(SideBySideCamera):
     being `serial` or that of the one ZED attached (from sysfs), else the only SN*.conf there.
     """
 
-    @classmethod
-    def list_devices(cls) -> list[DeviceInfo]:
-        return [DeviceInfo(cls.name, s, "Stereolabs ZED (USB)") for s in zed_serials()]
-
     name = "zedmini-uvc"
     default_profile = "zedmini"
 
@@ -271,6 +267,10 @@ class ZedUvcCamera(SideBySideCamera):
             realtime=realtime,
             timeout_s=timeout_s,
         )
+
+    @classmethod
+    def list_devices(cls) -> list[DeviceInfo]:
+        return [DeviceInfo(cls.name, s, "Stereolabs ZED (USB)") for s in zed_serials()]
 
     def calibration_file(self) -> Path:
         if self.calibration is not None:
