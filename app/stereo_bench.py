@@ -7,7 +7,9 @@ same rectification: the median absolute depth error as a share of range per 1 m 
 5 m, the share of ground pixels (walkable and curb classes) within 5 m that have a depth, the
 disparity error on that ground as a robust standard deviation (the profile's
 `stereo.disparity_noise_px`, which the planner's step threshold uses, comes from it), and the
-time of rectification + matching per frame (what the backend adds to a frame).
+time of rectification + matching per frame (what the backend adds to a frame): timed on 30
+frames decoded beforehand with nothing beside it, and, for comparison, as the backend's own
+read() saw it while decoding the video.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import statistics
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -63,7 +66,8 @@ def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[st
             for b in BINS_M:
                 sel = (gt >= b) & (gt < b + 1) & np.isfinite(frame.depth)
                 errs[b].append(np.abs(frame.depth[sel] - gt[sel]) / gt[sel])
-        ms = cam.stereo_ms[2:] or cam.stereo_ms  # the first calls warm OpenCV up
+        in_backend = cam.stereo_ms[2:] or cam.stereo_ms  # the first calls warm OpenCV up
+        ms = _time_stereo(cam, pair / "sbs.avi")
     size = cam.intrinsics.width, cam.intrinsics.height
     return {
         "width": size[0],
@@ -83,7 +87,32 @@ def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[st
         else None,
         "ms_median": round(statistics.median(ms), 2),
         "ms_p90": round(float(np.percentile(ms, 90)), 2),
+        # the same steps timed inside the backend's read(), with the video decoding beside them
+        "ms_in_backend_median": round(statistics.median(in_backend), 2),
     }
+
+
+def _time_stereo(cam: ZedUvcCamera, video: Path, frames: int = 30) -> list[float]:
+    """Rectification + matching per frame (ms), on frames decoded beforehand, nothing beside."""
+    cap = cv2.VideoCapture(str(video))
+    sbs: list[np.ndarray] = []
+    while len(sbs) < frames:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        sbs.append(bgr)
+    cap.release()
+    w = cam.calib.size[0]
+    ms = []
+    for k, bgr in enumerate(sbs):
+        t0 = time.perf_counter()
+        left, right = cam.rectifier(bgr[:, :w], bgr[:, w:])
+        cam.matcher.depth(
+            cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
+        )
+        if k >= 2:  # the first calls warm OpenCV up
+            ms.append(1000 * (time.perf_counter() - t0))
+    return ms
 
 
 def run(seed: int, frames: int, widths: list[int], progress: bool = True) -> dict[str, Any]:
@@ -110,7 +139,7 @@ def report(res: dict[str, Any]) -> str:
     lines = [
         f"{'size':>9} {'matcher':>7} "
         + " ".join(f"{k:>8}" for k in res["rows"][0]["median_abs_error_pct"])
-        + f" {'ground<5m':>9} {'disp sd':>7} {'ms med':>7} {'ms p90':>7}"
+        + f" {'ground<5m':>9} {'disp sd':>7} {'ms med':>7} {'ms p90':>7} {'in read()':>9}"
     ]
     for r in res["rows"]:
         errs = " ".join(
@@ -121,6 +150,6 @@ def report(res: dict[str, Any]) -> str:
         lines.append(
             f"{r['width']:>4}x{r['height']:<4} {r['matcher']:>7} {errs} "
             f"{r['ground_valid_within_5m_pct']:>8.1f}% {r['disparity_sigma_px']:>5.2f}px "
-            f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f}{mark}"
+            f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f} {r['ms_in_backend_median']:>9.1f}{mark}"
         )
     return "\n".join(lines)
