@@ -286,7 +286,7 @@ def test_zed_without_sdk_falls_back_to_uvc() -> None:
         pytest.skip("the ZED SDK is installed here")
     name, notice = pick_backend("zedmini")
     assert name == "zedmini-uvc" and notice is not None and "pyzed.sl" in notice
-    assert pick_backend("zed") == ("zed-uvc", pick_backend("zed")[1])
+    assert pick_backend("zed")[0] == "zed-uvc"
     assert pick_backend("zedmini", without_sdk=True) == ("zedmini-uvc", None)
     assert pick_backend("d435")[0] == "d435"
 
