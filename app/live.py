@@ -282,6 +282,7 @@ class LiveLoop:
         )
         self._model_s: collections.deque[float] = collections.deque(maxlen=32)  # recent calls
         self._abandon_held: set[str] = set()  # stages at MAX_ABANDONED blocked calls (logged)
+        self._resumed_at: dict[str, float] = {}  # when a held stage's recovery went on
         self._segmenter: SegmenterLike | None = None
         self._failed_outputs: set[str] = set()  # output files an I/O error stopped
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
@@ -427,11 +428,14 @@ class LiveLoop:
             "segment()": MODEL_STUCK_S,
             "load": LOAD_STUCK_S,
         }[call]
+        # a call that was held (MAX_ABANDONED blocked) is timed from when recovery resumed: the
+        # device that released the old calls most likely releases this one in the same moment
+        since = max(since, self._resumed_at.get(stage, 0.0))
         if gen != self._gen[stage] or now - since < limit:
             return
         if call == "segment()" and now - since < 10.0 * statistics.median(self._model_s or [0.0]):
             return  # a slow model, not a stuck one
-        if not self._may_abandon(stage):
+        if not self._may_abandon(stage, now):
             return
         self._gen[stage] += 1
         self._calls[stage] = None
@@ -442,14 +446,18 @@ class LiveLoop:
             self._model_down = self._abandon(stage, call, now - since, "reloading")
         self._start(stage)
 
-    def _may_abandon(self, source: str) -> bool:
+    def _may_abandon(self, source: str, now: float) -> bool:
         """At most MAX_ABANDONED of a stage's abandoned calls may still be blocked: a device
         that hangs every call must not cost a thread every few seconds of a long walk. When
-        one returns, recovery goes on; until then the stage stays down (and announced)."""
+        one returns, recovery goes on, the current call timed afresh from then (`_resumed_at`);
+        until then the stage stays down (and announced)."""
         threads = self._threads[source]
         blocked = sum(th.is_alive() for th in threads[:-1])  # the last one is the current one
         if blocked < MAX_ABANDONED:
-            self._abandon_held.discard(source)
+            if source in self._abandon_held:
+                self._abandon_held.discard(source)
+                self._resumed_at[source] = now
+                return False
             return True
         if source not in self._abandon_held:
             self._abandon_held.add(source)
