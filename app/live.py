@@ -47,6 +47,7 @@ import collections
 import contextlib
 import dataclasses
 import errno
+import functools
 import json
 import logging
 import statistics
@@ -67,7 +68,7 @@ from tqdm import tqdm
 from app.profile_try import overlay_image
 from assist.eval.depth import Plane
 from devices.camera import Camera, EndOfStream
-from devices.frame import Frame, FrameError
+from devices.frame import Frame, FrameError, Intrinsics
 from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
@@ -1171,6 +1172,15 @@ RGB_ONLY_NOTICE = (
 )
 
 
+@functools.lru_cache(maxsize=4)
+def _ground_depth(K: Intrinsics, gravity: tuple[float, ...], height_m: float) -> np.ndarray:
+    """planner.ground_depth, once per camera, gravity (to 1e-4) and height: an RGB-only camera
+    assumes one gravity for the whole walk, so it is not recomputed every frame."""
+    out = ground_depth(K, np.array(gravity), height_m)
+    out.flags.writeable = False
+    return out
+
+
 def _rgb_only_ground(f: Frame, seg: Any) -> Frame | None:
     """A frame from a camera without depth (meta "degraded" with a mount and gravity), its
     depth made from the ground plane for the pixels segmented as walkable or curb: the planner
@@ -1179,7 +1189,8 @@ def _rgb_only_ground(f: Frame, seg: Any) -> Frame | None:
     mount = f.meta.get("mount")
     if not (f.meta.get("degraded") and isinstance(mount, dict) and f.imu is not None):
         return None
-    ground = ground_depth(f.intrinsics, f.imu.gravity, float(mount["height_m"]))
+    g = tuple(round(float(v), 4) for v in f.imu.gravity)
+    ground = _ground_depth(f.intrinsics, g, float(mount["height_m"]))
     depth = np.where(seg.traversable | seg.curb, ground, np.float32(np.nan)).astype(np.float32)
     return dataclasses.replace(f, depth=depth)
 
