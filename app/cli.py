@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import logging
 import os
@@ -24,8 +25,6 @@ USER_ERRORS: tuple[type[Exception], ...] = (
     CameraError,
     ConfigError,
     WalkError,
-    FileNotFoundError,
-    FileExistsError,
 )
 
 #: The walk `assist run` replays when given no camera: committed, synthetic, with ground truth.
@@ -815,6 +814,10 @@ def cmd_segment(args: argparse.Namespace) -> int:
     images = find_images(args.inputs)
     segmenter = Segmenter(args.model or default_model(), threads=args.threads)
     problems = segment_images(images, Path(args.out), segmenter, progress=not args.quiet)
+    if problems and len(problems) == len(images):
+        more = f" (and {len(problems) - 1} more unreadable inputs)" if len(problems) > 1 else ""
+        print(f"assist: error: {problems[0]}{more}", file=sys.stderr)
+        return 2
     for p in problems:
         print(f"skipped: {p}", file=sys.stderr)
     print(
@@ -1219,6 +1222,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def check_out(out: str | None) -> None:
+    """An --out path whose parents include a file cannot be made: say so before any work."""
+    if not out:
+        return
+    for parent in Path(out).parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ConfigError(f"--out {out}: {parent} is a file, not a folder")
+            return
+
+
+def os_error_line(exc: OSError) -> str:
+    """'PATH: what went wrong' for an OSError, naming the file where the error knows it."""
+    if exc.errno is None:  # raised with a message of our own
+        return str(exc)
+    what = exc.strerror or type(exc).__name__
+    if exc.errno == errno.ENOSPC:
+        what = "disk full"
+    elif exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        what = f"cannot write or read here ({exc.strerror})"
+    if exc.filename is None:
+        return f"{what} ({exc})" if str(exc) != what else what
+    return f"{exc.filename}: {what}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(
@@ -1238,9 +1266,18 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         errors = (*errors, PretrainedError, TeacherError)
     try:
+        check_out(getattr(args, "out", None))
         return fn(args)
     except errors as exc:
         print(f"assist: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path the user gave cannot be read or written
+        logging.getLogger("assist").info("details", exc_info=True)
+        print(f"assist: error: {os_error_line(exc)}", file=sys.stderr)
+        return 2
+    except UnicodeDecodeError as exc:
+        logging.getLogger("assist").info("details", exc_info=True)
+        print(f"assist: error: an input is not UTF-8 text ({exc.reason})", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("assist: interrupted", file=sys.stderr)

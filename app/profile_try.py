@@ -10,6 +10,7 @@ default model.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -23,8 +24,9 @@ from tqdm import tqdm
 
 from app.viewer import depth_image
 from devices.frame import FrameError
-from devices.labels import load_label_set
+from devices.labels import LabelSet, load_label_set
 from devices.replay import open_recording
+from devices.schema import ConfigError
 from devices.walk import WalkError
 from feedback.audio import RATE, Mixer
 from feedback.haptics import RecordingSink
@@ -43,7 +45,9 @@ class TryResult:
     notices: list[str]
 
 
-def _masks(frame: Any, segmenter: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _masks(
+    frame: Any, segmenter: Any, labels: LabelSet | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if segmenter is not None:
         seg = segmenter.segment(frame)
         road = (
@@ -52,10 +56,11 @@ def _masks(frame: Any, segmenter: Any) -> tuple[np.ndarray, np.ndarray, np.ndarr
             else np.zeros_like(seg.traversable)
         )
         return seg.traversable, seg.curb, seg.obstacle, road
-    labels = load_label_set("assist")
+    assert labels is not None
     ids = frame.labels
     role = {r: np.isin(ids, labels.role_ids(r)) for r in ("traversable", "curb", "obstacle")}
-    return role["traversable"], role["curb"], role["obstacle"], ids == labels.id_of("road")
+    road = ids == labels.id_of("road") if "road" in labels.names else np.zeros(ids.shape, bool)
+    return role["traversable"], role["curb"], role["obstacle"], road
 
 
 def try_profile(
@@ -71,7 +76,7 @@ def try_profile(
 
     Everything is written to a temporary folder beside `out` and moved into place only when the
     run succeeds, so a failed try never leaves half its outputs beside an earlier run's. Frames
-    that cannot be read are skipped and counted (`stats["skipped_frames"]`), as `assist run`
+    that cannot be read are skipped, counted and named (`stats["skipped_frames"]`, `stats["skipped"]`), as `assist run`
     does; a walk with no readable frame is an error."""
     import shutil
     import tempfile
@@ -109,7 +114,12 @@ def _try_profile(
     if len(rec) == 0:
         raise WalkError(f"{walk}: the walk has no frames")
     segmenter = None
-    if model is not None or rec.meta.labels is None:
+    walk_labels = None
+    if rec.meta.labels is not None:
+        # A label set this install does not ship: the model makes the masks.
+        with contextlib.suppress(ConfigError):
+            walk_labels = load_label_set(rec.meta.labels)
+    if model is not None or walk_labels is None:
         from app.segment import default_model
         from assist.runtime import Segmenter
 
@@ -137,7 +147,7 @@ def _try_profile(
             continue
         t = (f.t_ns - t0) * 1e-9
         duration = t
-        trav, curb, obst, road = _masks(f, segmenter)
+        trav, curb, obst, road = _masks(f, segmenter, walk_labels)
         scene = plan(
             f.depth,
             f.intrinsics,
@@ -184,6 +194,7 @@ def _try_profile(
         raise WalkError(f"{walk}: no readable frame (first problem: {skipped[0]})")
     stats = _stats(cues, duration, speed, profile)
     stats["skipped_frames"] = len(skipped)
+    stats["skipped"] = skipped[:100]  # why, naming each frame's file (the first 100)
     (out / "stats.json").write_text(json.dumps(stats, indent=1))
     notices = list(mixer.notices)
     if skipped:

@@ -70,7 +70,7 @@ def segment_images(
     for path in tqdm(images, desc="segment", unit="image", disable=not progress):
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
-            problems.append(f"{path}: not a readable image, skipped")
+            problems.append(f"{path}: not a readable image")
             continue
         rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
         seg = segmenter.segment_image(rgb)

@@ -10,6 +10,9 @@ import numpy as np
 
 from devices.frame import Frame
 from devices.labels import LabelSet
+from devices.schema import ConfigError
+
+VIEW_SUFFIXES = (".mp4", ".avi", ".png", ".jpg", ".jpeg")
 
 
 def depth_image(depth: np.ndarray, max_m: float = 12.0) -> np.ndarray:
@@ -67,7 +70,13 @@ def write_view(
     count: int,
     sheet_rows: int = 6,
 ) -> int:
-    """A video (.mp4/.avi) of every frame, or a contact sheet (.png/.jpg) of `sheet_rows` frames."""
+    """A video (.mp4/.avi) of every frame, or a contact sheet (.png/.jpg) of `sheet_rows` frames.
+    Any other suffix is a ConfigError before anything is read or written."""
+    if out.suffix.lower() not in VIEW_SUFFIXES:
+        raise ConfigError(
+            f"{out}: cannot write a '{out.suffix or 'suffix-less'}' file; "
+            f"use {', '.join(VIEW_SUFFIXES)}"
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() in (".png", ".jpg", ".jpeg"):
         picks = set(

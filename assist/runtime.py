@@ -72,6 +72,11 @@ class ModelMeta:
                 f"{source}: no assist metadata (assist.format = {props.get('assist.format')!r}, "
                 f"expected {META_FORMAT!r}); export the model with `assist export`"
             )
+        for key in ("assist.classes", "assist.input", "assist.extra"):
+            try:
+                json.loads(props.get(key, "{}"))
+            except ValueError as exc:
+                raise ModelError(f"{source}: metadata {key} is not valid JSON ({exc})") from None
         try:
             classes = tuple(
                 LabelClass(
@@ -155,6 +160,8 @@ class Segmenter:
         self.path = Path(model_path)
         if not self.path.exists():
             raise ModelError(f"{self.path}: model file not found")
+        if self.path.is_dir():
+            raise ModelError(f"{self.path}: is a folder, expected an ONNX model file")
         opts = ort.SessionOptions()
         opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
         if threads:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import stat
 import types
 import typing
 from collections.abc import Mapping
@@ -88,24 +89,36 @@ class _BoundedLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def read_text_file(
+    path: Path,
+    error: type[Exception] = ConfigError,
+    kind: str = "YAML",
+    limit: int = MAX_YAML_BYTES,
+) -> str:
+    """A small UTF-8 text file (a config, a walk's CSV); every way it can be unreadable is one
+    `error` naming the file: missing, a folder, not a regular file, too large, not UTF-8."""
+    try:
+        st = path.stat()
+        if stat.S_ISDIR(st.st_mode):
+            raise error(f"{path}: is a folder, expected a {kind} file")
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f"{path}: not a regular file (a device or pipe?); expected a {kind} file")
+        if st.st_size > limit:
+            raise error(f"{path}: larger than {limit // 1024 // 1024} MiB; not a {kind} file")
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{path}: file not found") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a text file (expected UTF-8 {kind})") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
+
+
 def read_yaml(path: Path | str, error: type[Exception] = ConfigError) -> Any:
     """Parse a YAML file safely; every way it can be unreadable is one `error` naming the file
     (missing, a folder, not UTF-8 text, too large, not valid YAML, too many aliases)."""
     path = Path(path)
-    try:
-        if path.stat().st_size > MAX_YAML_BYTES:
-            raise error(
-                f"{path}: larger than {MAX_YAML_BYTES // 1024 // 1024} MiB; not a config file"
-            )
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise error(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise error(f"{path}: is a folder, expected a YAML file") from None
-    except UnicodeDecodeError:
-        raise error(f"{path}: not a text file (expected UTF-8 YAML)") from None
-    except OSError as exc:
-        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    text = read_text_file(path, error)
     try:
         return yaml.load(text, Loader=_BoundedLoader)
     except yaml.YAMLError as exc:

@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 
 from devices.frame import Frame, FrameError, Imu, Intrinsics, depth_to_mm, mm_to_depth
-from devices.schema import ConfigError, from_dict, read_yaml, spec, to_dict
+from devices.schema import ConfigError, from_dict, read_text_file, read_yaml, spec, to_dict
 
 FORMAT = "assist-walk/1"
 TIMESTAMPS_HEADER = ["index", "t_ns"]
@@ -113,6 +113,8 @@ def _write_atomic(path: Path, data: bytes) -> None:
 
 #: A frame file larger than this is no frame of a walk (an 8192x8192 PNG is about 200 MB).
 MAX_FRAME_BYTES = 256 * 2**20
+# timestamps.csv, imu.csv, poses.csv: hours of frames at tens of bytes a row.
+MAX_CSV_BYTES = 256 * 2**20
 
 
 def _read_frame_file(path: Path, root: Path) -> bytes:
@@ -356,10 +358,16 @@ class Walk:
                     "is not a unit vector; expected gx,gy,gz of length 1"
                 )
             walk.imu[int(r[0])] = g / norm
-        walk.poses = {
-            int(r[0]): _pose_from_row(r[2:9])
-            for r in cls._read_rows(path / "poses.csv", POSES_HEADER)
-        }
+        walk.poses = {}
+        for lineno, r in enumerate(cls._read_rows(path / "poses.csv", POSES_HEADER), start=2):
+            if not all(math.isfinite(v) for v in r[2:9]):
+                raise WalkError(f"{path / 'poses.csv'}: line {lineno}: the pose is not finite")
+            walk.poses[int(r[0])] = _pose_from_row(r[2:9])
+        if meta.labels is not None and not walk._label_set_known():
+            walk.notes.append(
+                f"walk.yaml: labels: label set '{meta.labels}' is not one this install ships "
+                "(config/labels/); the label images are not checked or used as masks"
+            )
         return walk
 
     @staticmethod
@@ -367,7 +375,7 @@ class Walk:
         """Rows of a walk CSV. A torn last line (no newline: the recorder died) is dropped."""
         if not path.exists():
             return []
-        text = path.read_text(encoding="utf-8")
+        text = read_text_file(path, WalkError, "CSV", MAX_CSV_BYTES)
         lines = text.split("\n")
         lines = lines[:-1]  # the part after the last newline is empty or torn
         if not lines or lines[0].strip().split(",") != header:
@@ -418,6 +426,15 @@ class Walk:
     def file(self, kind: str, index: int) -> Path:
         ext = self.meta.color_format if kind == "color" else "png"
         return self.path / kind / f"{index:06d}.{ext}"
+
+    def _label_set_known(self) -> bool:
+        from devices.labels import load_label_set
+
+        try:
+            load_label_set(str(self.meta.labels))
+        except (ConfigError, OSError, ValueError):
+            return False
+        return True
 
     def _label_ok(self) -> np.ndarray:
         """bool (256,): which label ids the walk's label set allows (all, for an unknown set)."""
