@@ -88,6 +88,8 @@ def run_bench(args: argparse.Namespace) -> int:
         return run_live_suite(args)
     if args.suite == "stereo":
         return run_stereo_suite(args)
+    if args.suite == "watchdog":
+        return run_watchdog_suite(args)
     where = _pin_one_core()
     frames = args.frames or 40
     print(f"assist bench --suite {args.suite}: {where}, {frames} frames per case")
@@ -196,6 +198,23 @@ def run_stereo_suite(args: argparse.Namespace) -> int:
         flush=True,
     )
     res = run(seed, frames, [320, 448, 640])
+    print(report(res))
+    return _write_json(args.json, res)
+
+
+def run_watchdog_suite(args: argparse.Namespace) -> int:
+    from app.cli import SAMPLE_WALK
+    from app.segment import default_model
+    from app.watchdog_bench import report, run
+
+    walk = Path(args.walk) if args.walk else SAMPLE_WALK
+    model = Path(args.model) if args.model else default_model()
+    print(
+        f"assist bench --suite watchdog: {walk.name}, {model.name}, {os.cpu_count()} cores; "
+        f"{args.seconds:g} s clean, then {args.reps} rounds of a camera stall and a hung model",
+        flush=True,
+    )
+    res = run(model, walk, args.seconds, args.reps, args.profile)
     print(report(res))
     return _write_json(args.json, res)
 

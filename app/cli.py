@@ -1162,7 +1162,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks, reported as numbers")
     p.add_argument(
         "--suite",
-        choices=("models", "synth", "feedback", "live", "stereo"),
+        choices=("models", "synth", "feedback", "live", "stereo", "watchdog"),
         default="models",
         help="what to measure [models]",
     )
@@ -1187,9 +1187,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="synth: frames timed per case [40]; feedback: frames per walk [300]; "
         "live: frames of the memory run [10000]",
     )
-    p.add_argument("--walk", help="live suite: the walk to replay [the bundled sample walk]")
     p.add_argument(
-        "--model", help="live and feedback suites: ONNX model [config/models/default.onnx]"
+        "--walk", help="live and watchdog suites: the walk to replay [the bundled sample walk]"
+    )
+    p.add_argument(
+        "--seconds",
+        type=_duration,
+        default=120.0,
+        help="watchdog suite: seconds of the clean phase, where any lost cue is false [120]",
+    )
+    p.add_argument(
+        "--model",
+        help="live, watchdog and feedback suites: ONNX model [config/models/default.onnx]",
     )
     p.add_argument(
         "--masks",
@@ -1205,7 +1214,10 @@ def build_parser() -> argparse.ArgumentParser:
         "profiles) from the side-by-side stereo backend on a rendered stereo pair [sensor]",
     )
     p.add_argument(
-        "--reps", type=_count, default=3, help="live suite: alternating model/pipeline runs [3]"
+        "--reps",
+        type=_count,
+        default=3,
+        help="live suite: alternating model/pipeline runs; watchdog: rounds of faults [3]",
     )
     p.add_argument("--seeds", nargs="+", type=int, help="feedback suite: walk seeds [11 12 13]")
     p.add_argument(

@@ -288,6 +288,11 @@ class LiveLoop:
         self._failed_outputs: set[str] = set()  # output files an I/O error stopped
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
+    @property
+    def t_start(self) -> float:
+        """perf_counter when the loop was made: session time (cues' `t_s`) counts from here."""
+        return self._t_start
+
     # -- logging ---------------------------------------------------------------------------
 
     def _skipped_by_camera(self, cam: Any) -> None:
@@ -732,6 +737,10 @@ class LiveLoop:
                 stalled_since = last_good_wall if last_good_wall is not None else self._t_start
                 if last_good_wall is None and last_index < 0:
                     stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
+                elif self._last_frame_wall is not None and self._camera_stale(now):
+                    # no frame for STALL_S: a scene the model finishes meanwhile is of an old
+                    # frame, and must not put off saying that the camera stopped
+                    stalled_since = min(stalled_since, self._last_frame_wall)
                 waiting = len(self.fb_q) > 0  # a result just came: plan it before judging
                 if now - stalled_since >= self._stall_limit_s(now) and not new and not waiting:
                     t_tick = (

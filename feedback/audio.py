@@ -25,6 +25,7 @@ import threading
 import wave
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -82,6 +83,13 @@ def earcon(kind: str, step_m: float = 0.0) -> np.ndarray:
     return np.concatenate([tone(a, 0.12), gap, tone(b, 0.12)])
 
 
+# One pyttsx3 engine for the process, used by one thread at a time. pyttsx3 keeps its engines
+# by weak reference, and espeak-ng's synthesis callback can fire after a local engine was
+# collected ("ReferenceError: weakly-referenced object no longer exists" on stderr).
+_ENGINE: list[object] = []
+_ENGINE_LOCK = threading.Lock()
+
+
 @lru_cache(maxsize=256)
 def _speech_cached(text: str, rate_wpm: int, voice: str) -> np.ndarray:
     from devices.native import ESPEAK_NG, ensure
@@ -93,10 +101,12 @@ def _speech_cached(text: str, rate_wpm: int, voice: str) -> np.ndarray:
         raise SpeechUnavailable(
             "speech needs pyttsx3 and espeak-ng: pip install 'assist[audio]'"
         ) from None
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, _ENGINE_LOCK:
         path = os.path.join(tmp, "s.wav")
         try:
-            engine = pyttsx3.init()
+            if not _ENGINE:
+                _ENGINE.append(pyttsx3.init())
+            engine: Any = _ENGINE[0]
             engine.setProperty("rate", rate_wpm)
             with contextlib.suppress(Exception):
                 engine.setProperty("voice", voice)
