@@ -232,6 +232,30 @@ ROWS = (
         lambda v: v <= 1.0,
         "",
     ),
+    Row(
+        "Watchdog: a camera stall announced (slowest of the rounds)",
+        "<= 500 ms",
+        "watchdog.json",
+        _key("camera_delay_ms_max"),
+        lambda v: v <= 500.0,
+        " ms",
+    ),
+    Row(
+        "Watchdog: a hung model announced (slowest of the rounds)",
+        "<= 1500 ms",
+        "watchdog.json",
+        _key("model_delay_ms_max"),
+        lambda v: v <= 1500.0,
+        " ms",
+    ),
+    Row(
+        "Watchdog: false lost alarms in the clean real-time run",
+        "0",
+        "watchdog.json",
+        _key("false_alarms"),
+        lambda v: v == 0,
+        "",
+    ),
 )
 
 COMMANDS = {
@@ -242,6 +266,7 @@ COMMANDS = {
     "bench_models.json": "assist bench --models erfpsp-seq ... --sizes 320x240 --backends ort-fp32 --json docs/results/bench_models.json",
     "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
     "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 450 --json docs/results/feedback_stereo.json",
+    "watchdog.json": "assist bench --suite watchdog --seconds 120 --reps 3 --json docs/results/watchdog.json",
 }
 
 

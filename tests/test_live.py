@@ -602,3 +602,15 @@ def test_rgb_only_camera_is_guided_from_the_ground_plane(tmp_path: Path) -> None
     assert not any("no depth" in t for t in texts)  # no stop on every frame
     assert {"direction", "curb"} & {c["kind"] for c in cues}, texts
     assert RGB_ONLY_NOTICE in summary["notices"]  # said once
+
+
+def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
+    from app.segment import default_model
+    from app.watchdog_bench import report, run
+
+    res = run(default_model(), SAMPLE_WALK, seconds=1.0, reps=1)
+    kinds = [(r["kind"], r["injected"], r.get("announced")) for r in res["faults"]]
+    assert kinds == [("camera", True, True), ("model", True, True)]
+    assert all(r["named_right"] for r in res["faults"]), res["faults"]
+    assert res["camera_delay_ms_max"] is not None and res["model_delay_ms_max"] is not None
+    assert "camera stall: 1/1 announced, 1 named right" in report(res)
