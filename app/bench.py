@@ -17,6 +17,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from config import SAMPLE_WALK
+
 
 def _pin_one_core() -> str:
     try:
@@ -203,7 +205,6 @@ def run_stereo_suite(args: argparse.Namespace) -> int:
 
 
 def run_watchdog_suite(args: argparse.Namespace) -> int:
-    from app.cli import SAMPLE_WALK
     from app.segment import default_model
     from app.watchdog_bench import report, run
 
@@ -220,7 +221,6 @@ def run_watchdog_suite(args: argparse.Namespace) -> int:
 
 
 def run_live_suite(args: argparse.Namespace) -> int:
-    from app.cli import SAMPLE_WALK
     from app.live_bench import report, run
     from app.segment import default_model
 

@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from config import SAMPLE_WALK
 from devices.camera import CameraError
 from devices.schema import ConfigError
 from devices.walk import WalkError
@@ -26,9 +27,6 @@ USER_ERRORS: tuple[type[Exception], ...] = (
     ConfigError,
     WalkError,
 )
-
-#: The walk `assist run` replays when given no camera: committed, synthetic, with ground truth.
-SAMPLE_WALK = Path(__file__).resolve().parents[1] / "config" / "walks" / "sample"
 
 
 def _ranged(kind: type, low: float, high: float, what: str) -> Callable[[str], float]:

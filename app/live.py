@@ -65,8 +65,8 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from app.profile_try import overlay_image
-from assist.eval.depth import Plane
+from app.viewer import overlay_image
+from assist.ground import Plane
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError, Intrinsics
 from devices.walk import CameraInfo, WalkError, WalkWriter

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from app.viewer import depth_image
+from app.viewer import overlay_image
 from devices.frame import FrameError
 from devices.labels import LabelSet, load_label_set
 from devices.replay import open_recording
@@ -200,42 +199,6 @@ def _try_profile(
     if skipped:
         notices.append(f"skipped {len(skipped)} unreadable frames (first: {skipped[0]})")
     return TryResult(cues, stats, notices)
-
-
-def overlay_image(
-    f: Any,
-    trav: np.ndarray,
-    curb: np.ndarray,
-    obst: np.ndarray,
-    bearing: float | None,
-    caption: str,
-    state: str,
-) -> np.ndarray:
-    img = f.color.astype(np.float32)
-    for mask, col in ((trav, (0, 200, 0)), (curb, (255, 160, 0)), (obst, (230, 30, 30))):
-        img[mask] = 0.55 * img[mask] + 0.45 * np.array(col, np.float32)
-    img = img.astype(np.uint8)
-    h, w = img.shape[:2]
-    if bearing is not None:
-        base = (w // 2, h - 8)
-        tip = (
-            int(base[0] + 0.35 * h * math.sin(math.radians(bearing))),
-            int(base[1] - 0.35 * h * math.cos(math.radians(bearing))),
-        )
-        cv2.arrowedLine(img, base, tip, (255, 255, 255), 3, cv2.LINE_AA, tipLength=0.25)
-        cv2.arrowedLine(img, base, tip, (0, 120, 255), 1, cv2.LINE_AA, tipLength=0.25)
-    small = cv2.resize(depth_image(f.depth), (w // 4, h // 4), interpolation=cv2.INTER_NEAREST)
-    img[: small.shape[0], w - small.shape[1] :] = small
-    scale = max(0.4, w / 800)
-    for text, y in ((state, int(18 * scale / 0.45)), (caption, h - int(40 * scale / 0.45))):
-        if text:
-            cv2.putText(
-                img, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA
-            )
-            cv2.putText(
-                img, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA
-            )
-    return img
 
 
 def _stats(

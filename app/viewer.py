@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -60,6 +62,45 @@ def legend(labels: LabelSet, width: int) -> np.ndarray:
         if x > width - 60:
             break
     return strip
+
+
+def overlay_image(
+    f: Any,
+    trav: np.ndarray,
+    curb: np.ndarray,
+    obst: np.ndarray,
+    bearing: float | None,
+    caption: str,
+    state: str,
+) -> np.ndarray:
+    """One frame of the overlay video (`assist run`, `profile try`): the walkable, curb and
+    obstacle masks over the colour image, the walkable bearing as an arrow, the depth as an
+    inset, the scheduler's state and the current cue's caption as text."""
+    img = f.color.astype(np.float32)
+    for mask, col in ((trav, (0, 200, 0)), (curb, (255, 160, 0)), (obst, (230, 30, 30))):
+        img[mask] = 0.55 * img[mask] + 0.45 * np.array(col, np.float32)
+    img = img.astype(np.uint8)
+    h, w = img.shape[:2]
+    if bearing is not None:
+        base = (w // 2, h - 8)
+        tip = (
+            int(base[0] + 0.35 * h * math.sin(math.radians(bearing))),
+            int(base[1] - 0.35 * h * math.cos(math.radians(bearing))),
+        )
+        cv2.arrowedLine(img, base, tip, (255, 255, 255), 3, cv2.LINE_AA, tipLength=0.25)
+        cv2.arrowedLine(img, base, tip, (0, 120, 255), 1, cv2.LINE_AA, tipLength=0.25)
+    small = cv2.resize(depth_image(f.depth), (w // 4, h // 4), interpolation=cv2.INTER_NEAREST)
+    img[: small.shape[0], w - small.shape[1] :] = small
+    scale = max(0.4, w / 800)
+    for text, y in ((state, int(18 * scale / 0.45)), (caption, h - int(40 * scale / 0.45))):
+        if text:
+            cv2.putText(
+                img, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA
+            )
+            cv2.putText(
+                img, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA
+            )
+    return img
 
 
 def write_view(

@@ -3,3 +3,6 @@
 from pathlib import Path
 
 CONFIG_DIR = Path(__file__).resolve().parent
+
+#: The walk `assist run` replays when given no camera: committed, synthetic, with ground truth.
+SAMPLE_WALK = CONFIG_DIR / "walks" / "sample"

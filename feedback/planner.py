@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from assist.eval.depth import Plane, RansacParams, ransac_plane
+from assist.ground import Plane, RansacParams, ransac_plane
 from devices.frame import Intrinsics
 from devices.schema import spec
 
