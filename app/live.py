@@ -73,7 +73,15 @@ from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
 from feedback.output import LiveOutput, Tee, open_live_output
-from feedback.planner import DepthNoise, Scene, Tracker, depth_hazards, ground_depth, plan
+from feedback.planner import (
+    DepthNoise,
+    GravityCheck,
+    Scene,
+    Tracker,
+    depth_hazards,
+    ground_depth,
+    plan,
+)
 from feedback.planner import warm_up as warm_up_planner
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer, SpeechThread
@@ -286,6 +294,7 @@ class LiveLoop:
         self._resumed_at: dict[str, float] = {}  # when a held stage's recovery went on
         self._segmenter: SegmenterLike | None = None
         self._failed_outputs: set[str] = set()  # output files an I/O error stopped
+        self._gravity = GravityCheck()  # IMU gravity against the ground seen in depth
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
     @property
@@ -685,7 +694,12 @@ class LiveLoop:
                                 why = "no depth, stop and wait"
                                 self.counts["no_depth_frames"] += 1
                             else:
-                                scene = _plan(f, job.seg)
+                                scene = _plan(self._gravity.apply(f), job.seg)
+                                distrust = self._gravity.update(scene)
+                                if distrust is not None:
+                                    self.counts["gravity_distrusted"] += 1
+                                    self.event("warning", "imu", distrust)
+                                    self.notice(f"gravity: {distrust}")
                                 if scene.ok:
                                     scene.best_bearing_deg = tracker.update(scene)
                         plan1 = time.perf_counter()
@@ -896,6 +910,7 @@ class LiveLoop:
         f = job.frame
         if f is None or job.cap is None or plane is None or f.index <= last_index:
             return
+        f = self._gravity.apply(f)
         if now - plane_wall > DEPTH_PLANE_MAX_AGE_S:
             return
         try:

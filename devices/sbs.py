@@ -10,9 +10,11 @@ an OpenCV stereo calibration (`assist calibrate` makes one).
 `device` is a /dev/video index or path, or a side-by-side video file, which is played at its
 frame rate (as live) unless `realtime` is off, and ends with EndOfStream. Frames carry the
 rectified left image, depth in metres aligned to it (NaN where invalid) and the rectified
-intrinsics. The ZED Mini's IMU is a USB HID device that this backend does not read: frames
-have no gravity and the planner takes the ground plane from depth alone (each frame says so in
-`meta["gravity"]`, the live loop once among its notices).
+intrinsics. The ZED Mini's IMU is a USB HID device: `zedmini-uvc` on a live camera reads it
+where the hid module is installed (`assist[zedimu]`, devices/zed_hid.py) and gives frames its
+gravity; without it, from a video file, and on the other cameras frames have no gravity and the
+planner takes the ground plane from depth alone. Each frame says which in `meta["gravity"]`
+(the live loop says it once among its notices).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import cv2
 import numpy as np
 
 from devices.camera import Camera, CameraError, DeviceInfo, EndOfStream, resolve_profile
-from devices.frame import Frame
+from devices.frame import Frame, Imu
 from devices.profiles import CameraProfile
 from devices.stereo import (
     ZED_RESOLUTIONS,
@@ -40,6 +42,9 @@ from devices.stereo import (
 )
 
 NO_IMU = "none: the ground plane is taken from depth alone (this backend does not read an IMU)"
+ZED_IMU = (
+    "ZED Mini IMU over USB HID (axes assumed, checked against the ground seen in depth every frame)"
+)
 
 
 #: Stereolabs' USB vendor id: the ZED's video, its HID sensors and its MCU report it.
@@ -101,6 +106,8 @@ class SideBySideCamera(Camera):
         self._cap: Any = None
         self._index = 0
         self.stereo_ms: list[float] = []
+        self._imu: Any = None  # a ZedImu, where the camera has one and it could be opened
+        self._imu_note = NO_IMU
 
     @classmethod
     def list_devices(cls) -> list[DeviceInfo]:
@@ -155,6 +162,11 @@ class SideBySideCamera(Camera):
         self._setup(calib)
         self._index = 0
         self._clock0 = time.monotonic()
+        if not self._file:
+            self._open_imu()
+
+    def _open_imu(self) -> None:
+        """Start the camera's IMU, if it has one this backend can read (the ZED Mini)."""
 
     def _setup(self, calib: StereoCalibration) -> None:
         s = self.profile.stereo
@@ -209,18 +221,22 @@ class SideBySideCamera(Camera):
         self.stereo_ms.append(stereo_ms)
         t_ns = round(k / self.fps * 1e9) if self._file else time.monotonic_ns()
         self._index += 1
+        g = self._imu.gravity() if self._imu is not None else None
+        if self._imu is not None and self._imu.error:
+            self._imu_note = f"none: {self._imu.error}; the ground plane is taken from depth alone"
         return Frame(
             color=cv2.cvtColor(left, cv2.COLOR_BGR2RGB),
             depth=depth,
             t_ns=t_ns,
             index=k,
             intrinsics=self.intrinsics,
+            imu=None if g is None else Imu(gravity=g),
             meta={
                 "source": str(self.device),
                 "calibration": self.calib.source,
                 "depth": f"OpenCV {self.profile.stereo.matcher} on the CPU",
                 "stereo_ms": round(stereo_ms, 2),
-                "gravity": NO_IMU,
+                "gravity": ZED_IMU if g is not None else self._imu_note,
                 "depth_noise": {
                     "fb_px_m": self.matcher.fb,
                     "disparity_px": self.profile.stereo.disparity_noise_px,
@@ -229,6 +245,9 @@ class SideBySideCamera(Camera):
         )
 
     def close(self) -> None:
+        if self._imu is not None:
+            self._imu.close()
+            self._imu = None
         if self._cap is not None:
             self._cap.release()
             self._cap = None
@@ -254,7 +273,9 @@ class ZedUvcCamera(SideBySideCamera):
         resolution: str = "VGA",
         realtime: bool = True,
         timeout_s: float = 1.0,
+        hid_module: Any = None,
     ) -> None:
+        self.hid_module = hid_module  # replaces the hidapi module (tests)
         names = {"VGA": "VGA", "HD720": "HD"}
         if resolution not in names:
             raise CameraError(f"ZED resolution '{resolution}': expected VGA or HD720")
@@ -271,6 +292,17 @@ class ZedUvcCamera(SideBySideCamera):
     @classmethod
     def list_devices(cls) -> list[DeviceInfo]:
         return [DeviceInfo(cls.name, s, "Stereolabs ZED (USB)") for s in zed_serials()]
+
+    def _open_imu(self) -> None:
+        from devices.zed_hid import ImuError, ZedImu
+
+        imu = ZedImu(self.serial, hid_module=self.hid_module)
+        try:
+            imu.open()
+        except ImuError as exc:
+            self._imu_note = f"none: {exc}; the ground plane is taken from depth alone"
+            return
+        self._imu = imu
 
     def calibration_file(self) -> Path:
         if self.calibration is not None:
@@ -290,3 +322,6 @@ class ZedUvcPrgbdCamera(ZedUvcCamera):
 
     name = "zed-uvc"
     default_profile = "prgbd"
+
+    def _open_imu(self) -> None:
+        """The original ZED has no IMU."""

@@ -22,6 +22,8 @@ loop runs it on every new frame, so close obstacles and drop-offs do not wait fo
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 import math
 import statistics
 from dataclasses import dataclass, field
@@ -119,9 +121,52 @@ class Scene:
     hazards: list[Hazard] = field(default_factory=list)
     confidence: float = 0.0
     no_safe_path: bool = False
+    # With IMU gravity: the angle (deg) between it and the normal of the ground fitted from
+    # depth alone (None without gravity or without a fit). See GravityCheck.
+    gravity_off_deg: float | None = None
 
     def nearest(self, kind: str) -> Hazard | None:
         return nearest_hazard(self.hazards, kind)
+
+
+class GravityCheck:
+    """Is the IMU's gravity true to the ground seen in depth? A wrong axis map or a loose
+    mount would tilt every plane the planner fits (it takes the ground's orientation from
+    gravity), and a gravity off by more than 30 degrees finds no ground at all.
+
+    One frame says little: near a drop-off RANSAC's own normal can tilt between the two levels,
+    which is why gravity is used at all. So the check is over the last `window` frames that
+    measured an angle (`Scene.gravity_off_deg`): once at least `min_frames` of them have a
+    median above `max_off_deg`, gravity is distrusted for the rest of the run (`trusted`
+    False; `apply` then strips it from frames) and `update` returns a one-line reason, once.
+    15 degrees is three times what a steep sidewalk (1:12, 4.8 degrees) or the walking sway
+    left in a 0.3 s mean of the accelerometer give."""
+
+    def __init__(self, max_off_deg: float = 15.0, window: int = 30, min_frames: int = 15) -> None:
+        self.max_off_deg, self.min_frames = max_off_deg, min_frames
+        self.offs: collections.deque[float] = collections.deque(maxlen=window)
+        self.trusted = True
+
+    def apply(self, frame: Any) -> Any:
+        """`frame` as the planner should see it: without its IMU once gravity is distrusted."""
+        if not self.trusted and frame.imu is not None:
+            return dataclasses.replace(frame, imu=None)
+        return frame
+
+    def update(self, scene: Scene) -> str | None:
+        if not self.trusted or scene.gravity_off_deg is None:
+            return None
+        self.offs.append(scene.gravity_off_deg)
+        if len(self.offs) < self.min_frames:
+            return None
+        median = float(np.median(self.offs))
+        if median <= self.max_off_deg:
+            return None
+        self.trusted = False
+        return (
+            f"IMU gravity is {median:.0f} deg off the ground seen in depth (median of "
+            f"{len(self.offs)} frames); the ground plane is taken from depth alone"
+        )
 
 
 def nearest_hazard(hazards: list[Hazard], kind: str) -> Hazard | None:
@@ -175,7 +220,14 @@ def plan(
         ground_pts = near
     up = None if gravity is None else -np.asarray(gravity, float) / np.linalg.norm(gravity)
     sample = ground_pts[:: max(1, len(ground_pts) // 4000)]
-    plane = ransac_plane(sample, RansacParams(iterations=80, inlier_m=0.05, max_tilt_deg=30.0), up)
+    params = RansacParams(iterations=80, inlier_m=0.05, max_tilt_deg=30.0)
+    plane = ransac_plane(sample, params, up)
+    off = None
+    if up is not None:  # how far gravity is from the ground seen in depth (refit only on a miss)
+        seen = plane if plane is not None else ransac_plane(sample, params, None)
+        if seen is not None:
+            off = float(np.degrees(np.arccos(min(1.0, abs(float(seen.normal @ up))))))
+    none.gravity_off_deg = off
     if plane is None:
         return none
     plane = _standing_level(plane, ground_pts, up)
@@ -244,7 +296,7 @@ def plan(
     hazards = _hazards(cfg, occ, curb_cells, hcell, n_x, _step_rows(cfg, n_f, plane, noise))
     lower = valid[valid.shape[0] // 2 :]
     confidence = float(min(1.0, plane.inliers / max(len(sample), 1)) * lower.mean())
-    return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path)
+    return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path, off)
 
 
 def _points(depth: np.ndarray, K: Intrinsics, cfg: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:

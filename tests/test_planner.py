@@ -238,3 +238,50 @@ def test_ground_depth_is_the_flat_ground_seen_by_the_camera() -> None:
     # RGB-only guidance: the walkable mask on that ground plans like true depth
     s = plan(np.where(trav, ground, np.nan).astype(np.float32), K, trav, None, None, gravity=g)
     assert s.ok and s.best_bearing_deg is not None and abs(s.best_bearing_deg) < 5
+
+
+def _tilted(g: np.ndarray, deg: float) -> np.ndarray:
+    """`g` rotated by `deg` about the camera's optical axis (a roll the IMU got wrong)."""
+    a = math.radians(deg)
+    r = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    return r @ g
+
+
+@pytest.mark.parametrize("deg", [0.0, 20.0, 90.0])
+def test_the_plan_measures_how_far_gravity_is_from_the_ground(deg: float) -> None:
+    depth, trav, curb, obst, g = scene()
+    wrong = _tilted(g, deg)
+    off = math.degrees(math.acos(min(1.0, abs(float(g @ wrong)))))  # 0, 18.8, 83.2 deg
+    s = plan(depth, K, trav, curb, obst, gravity=wrong)
+    assert s.gravity_off_deg is not None and abs(s.gravity_off_deg - off) < 2.0
+    assert s.ok == (off < 30.0)  # beyond RANSAC's 30 deg no ground fits that gravity
+    assert plan(depth, K, trav, curb, obst).gravity_off_deg is None  # no IMU, nothing to check
+
+
+def test_a_wrong_imu_is_distrusted_after_a_run_of_frames_and_the_ground_comes_back() -> None:
+    from devices.frame import Frame, Imu
+    from feedback.planner import GravityCheck
+
+    depth, trav, curb, obst, g = scene()
+    frame = Frame(
+        color=np.zeros((*depth.shape, 3), np.uint8),
+        depth=depth,
+        t_ns=0,
+        index=0,
+        intrinsics=K,
+        imu=Imu(gravity=_tilted(g, 90.0)),  # an axis map that swaps x and y
+    )
+    check = GravityCheck()
+    reasons = []
+    for _ in range(20):
+        f = check.apply(frame)
+        s = plan(f.depth, K, trav, curb, obst, gravity=f.imu.gravity if f.imu else None)
+        reasons.append(check.update(s))
+    said = [r for r in reasons if r is not None]
+    assert len(said) == 1 and "83 deg off the ground seen in depth" in said[0]
+    assert reasons.index(said[0]) == 14  # the 15th frame, not the first
+    assert not check.trusted and check.apply(frame).imu is None and s.ok  # depth alone: ground
+    steady = GravityCheck()
+    for _ in range(40):  # a true IMU, a drop-off frame now and then: never distrusted
+        assert steady.update(run(drop_y=2.5)) is None and steady.update(run()) is None
+    assert steady.trusted
