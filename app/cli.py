@@ -392,7 +392,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         fps=fps,
         total_frames=total,
         progress=not args.quiet,
+        repeat_input=sys.stdin if not fast and sys.stdin.isatty() else None,
     )
+    if opts.repeat_input is not None:
+        print("press Enter to hear the last cue again", file=sys.stderr)
     # spin=False: idle onnxruntime threads sleep and leave the cores to the other stages
     loop = LiveLoop(
         lambda: create_camera(args.camera, **options), lambda: Segmenter(model, spin=False), opts

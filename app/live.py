@@ -197,6 +197,9 @@ class RunOptions:
     progress: bool = True
     haptics: Sink | None = None  # a live haptic device (`--haptics`); pulses always go to the file
     haptics_reopen: Callable[[], Sink] | None = None  # opens that device again after a failure
+    # The pedestrian's "say that again" button: each line read from it (Enter on the terminal
+    # `assist run` runs in) repeats the last cue at once.
+    repeat_input: Any = None
 
 
 class Stages:
@@ -295,12 +298,23 @@ class LiveLoop:
         self._segmenter: SegmenterLike | None = None
         self._failed_outputs: set[str] = set()  # output files an I/O error stopped
         self._gravity = GravityCheck()  # IMU gravity against the ground seen in depth
+        self._repeats: DropQueue[int] = DropQueue(4)  # "say that again" presses not yet served
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
     @property
     def t_start(self) -> float:
         """perf_counter when the loop was made: session time (cues' `t_s`) counts from here."""
         return self._t_start
+
+    def _read_repeats(self) -> None:
+        """Count the pedestrian's repeat presses (lines of `repeat_input`) until it ends."""
+        try:
+            for _line in self.o.repeat_input:
+                self._repeats.put(1)
+                if self.stop_event.is_set():
+                    return
+        except (OSError, ValueError):  # the terminal went away: no more presses
+            return
 
     # -- logging ---------------------------------------------------------------------------
 
@@ -745,6 +759,12 @@ class LiveLoop:
                 dj = self.depth_q.get(0.0)
                 if dj is not None and last_plane is not None:
                     self._depth_check(dj, last_plane, last_index, now, sched, renderer, cues_file)
+                # the pedestrian asked to hear the last cue again
+                if self._repeats.get(0.0) is not None:
+                    again = sched.repeat_last(self._session_now(), last_index)
+                    if again is not None:
+                        self.counts["repeats"] += 1
+                        self._render(renderer, again, again.t_s, cues_file)
                 # the watchdog: nothing usable for STALL_S says so, naming the cause
                 self._unstick("camera", now)
                 self._unstick("model", now)
@@ -1069,6 +1089,8 @@ class LiveLoop:
         self._t_start = time.perf_counter()
         cpu0 = time.process_time()
         outputs = threading.Thread(target=self._guard(self._outputs), name="outputs", daemon=True)
+        if self.o.repeat_input is not None:
+            threading.Thread(target=self._read_repeats, name="repeat", daemon=True).start()
         self._start("camera")
         self._start("model")
         outputs.start()

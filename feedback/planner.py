@@ -124,6 +124,8 @@ class Scene:
     # With IMU gravity: the angle (deg) between it and the normal of the ground fitted from
     # depth alone (None without gravity or without a fit). See GravityCheck.
     gravity_off_deg: float | None = None
+    # Share of the walkable way along the best bearing that is road (0-1; 0 without a road mask).
+    road_share: float = 0.0
 
     def nearest(self, kind: str) -> Hazard | None:
         return nearest_hazard(self.hazards, kind)
@@ -296,7 +298,8 @@ def plan(
     hazards = _hazards(cfg, occ, curb_cells, hcell, n_x, _step_rows(cfg, n_f, plane, noise))
     lower = valid[valid.shape[0] // 2 :]
     confidence = float(min(1.0, plane.inliers / max(len(sample), 1)) * lower.mean())
-    return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path, off)
+    share = 0.0 if best is None else float(road_share[int(np.argmax(score))])
+    return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path, off, share)
 
 
 def _points(depth: np.ndarray, K: Intrinsics, cfg: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -281,4 +281,14 @@ class Scheduler:
                     out, t_s, frame, "direction", b, free, direction_words(b, p.direction_style)
                 )
                 self._last_bearing = b
+        if (
+            b is not None
+            and p.verbosity >= 3
+            and not out
+            and self._due("info", t_s, p.intervals.info_s)
+        ):
+            # what the way ahead is, every info_s while nothing else is said
+            free = float(scene.free_m[int(abs(scene.bearings_deg - b).argmin())])
+            what = "road" if scene.road_share >= 0.5 else "way"
+            self._emit(out, t_s, frame, "info", b, free, f"{what} ahead, {free:.0f} metres free")
         return out

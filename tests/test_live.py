@@ -138,6 +138,7 @@ def run_with_faults(
     show: bool = False,
     haptics: Any = None,
     haptics_reopen: Any = None,
+    repeat_input: Any = None,
     **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), **faults}
@@ -153,6 +154,7 @@ def run_with_faults(
         progress=False,
         haptics=haptics,
         haptics_reopen=haptics_reopen,
+        repeat_input=repeat_input,
     )
     loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
     # a loop that never recovers would wait for its frames for good: end it, let asserts fail
@@ -614,3 +616,16 @@ def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
     assert all(r["named_right"] for r in res["faults"]), res["faults"]
     assert res["camera_delay_ms_max"] is not None and res["model_delay_ms_max"] is not None
     assert "camera stall: 1/1 announced, 1 named right" in report(res)
+
+
+def test_the_repeat_button_says_the_last_cue_again_at_once(tmp_path: Path) -> None:
+    def presses() -> Any:
+        time.sleep(1.5)  # after the first cues
+        yield "\n"
+
+    _, cues, _ = run_with_faults(tmp_path, seconds=2.5, repeat_input=presses())
+    again = [k for k, c in enumerate(cues) if c["interrupt"] and c["fault_s"] >= 1.5]
+    assert again and again[0] > 0, cues
+    first, said = cues[again[0]], cues[again[0] - 1]  # the cue before it in the log
+    assert (first["kind"], first["text"]) == (said["kind"], said["text"])
+    assert first["fault_s"] - 1.5 < 0.5  # served within a feedback tick or so

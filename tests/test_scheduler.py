@@ -175,3 +175,18 @@ def test_depth_only_frames_never_rearm_a_warning() -> None:
     for k in range(4, 40):
         s.update_hazards(k / 15, k, far_step)
         assert [c.kind for c in s.update(k / 15, k, sc(hazards=curb))] == []
+
+
+def test_verbosity_3_says_what_the_way_ahead_is_every_info_s() -> None:
+    p = load_feedback_profile("default")
+    p.verbosity, p.intervals.info_s = 3, 10.0
+    road = sc(free=12.0)
+    road.road_share = 0.8
+    cues = run(Scheduler(p), [sc(free=12.0)] * 150 + [road] * 300)  # 30 s at 15 fps
+    info = [c for c in cues if c.kind == "info"]
+    assert [c.text for c in info] == ["way ahead, 12 metres free"] + [
+        "road ahead, 12 metres free"
+    ] * 2
+    assert all(b.t_s - a.t_s >= 10.0 for a, b in itertools.pairwise(info))
+    p.verbosity = 2  # below 3: never
+    assert [c for c in run(Scheduler(p), [sc(free=12.0)] * 450) if c.kind == "info"] == []
