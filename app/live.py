@@ -65,6 +65,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from app.bench.stats import percentiles
 from app.viewer import overlay_image
 from assist.ground import Plane
 from devices.camera import Camera, EndOfStream
@@ -220,21 +221,6 @@ class Stages:
 
     def add(self, name: str, seconds: float) -> None:
         self.ms[name].append(seconds * 1000.0)
-
-
-def percentiles(values: Any) -> dict[str, float | int | None]:
-    v = np.asarray(values, np.float64)
-    if v.size == 0:
-        return {"n": 0, "p50": None, "p90": None, "p95": None, "p99": None, "max": None}
-    q = np.percentile(v, [50, 90, 95, 99])
-    return {
-        "n": int(v.size),
-        "p50": round(float(q[0]), 2),
-        "p90": round(float(q[1]), 2),
-        "p95": round(float(q[2]), 2),
-        "p99": round(float(q[3]), 2),
-        "max": round(float(v.max()), 2),
-    }
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """The feedback benchmark's ground truth: where the world really has a height edge."""
 
-from app.feedback_bench import _edge_there
+from app.bench.feedback import _edge_there
 from devices.synthetic.camera import SyntheticCamera
 
 

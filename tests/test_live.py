@@ -607,8 +607,8 @@ def test_rgb_only_camera_is_guided_from_the_ground_plane(tmp_path: Path) -> None
 
 
 def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
+    from app.bench.watchdog import report, run
     from app.segment import default_model
-    from app.watchdog_bench import report, run
 
     res = run(default_model(), SAMPLE_WALK, seconds=1.0, reps=1)
     kinds = [(r["kind"], r["injected"], r.get("announced")) for r in res["faults"]]

@@ -3,8 +3,8 @@
 import json
 from pathlib import Path
 
+from app.bench.report import BEGIN, END, report, update
 from app.cli import main
-from app.report import BEGIN, END, report, update
 
 ROOT = Path(__file__).resolve().parents[1]
 

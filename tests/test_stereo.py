@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 
-from app.stereo_bench import accuracy
+from app.bench.stereo import accuracy
 from devices.camera import SDKS, CameraError, create_camera, pick_backend
 from devices.stereo import (
     ZED_RESOLUTIONS,

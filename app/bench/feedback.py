@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from tqdm import tqdm
 
+from app.bench.stats import pct
 from devices.frame import Frame
 from devices.labels import load_label_set
 from devices.synthetic.camera import SyntheticCamera
@@ -278,7 +279,7 @@ def run(
         else None,
         "direction_error_median_deg": statistics.median(errors) if errors else None,
         "ms_per_frame_median": statistics.median(ms) if ms else None,
-        "ms_per_frame_p95": float(np.percentile(ms, 95)) if ms else None,
+        "ms_per_frame_p95": pct(ms, 95) if ms else None,
         "per_walk": [
             {
                 "profile": r.profile,

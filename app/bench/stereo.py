@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from app.bench.stats import pct
 from devices.labels import load_label_set
 from devices.profiles import load_profile
 from devices.sbs import ZedUvcCamera
@@ -86,7 +87,7 @@ def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[st
         if disp_errs
         else None,
         "ms_median": round(statistics.median(ms), 2),
-        "ms_p90": round(float(np.percentile(ms, 90)), 2),
+        "ms_p90": round(pct(ms, 90), 2),
         # the same steps timed inside the backend's read(), with the video decoding beside them
         "ms_in_backend_median": round(statistics.median(in_backend), 2),
     }

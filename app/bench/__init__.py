@@ -1,10 +1,13 @@
-"""`assist bench`: measured numbers, never timed unit tests.
+"""`assist bench`: measured numbers, never timed unit tests. One module per suite, each with
+its method in its docstring, and `stats` for the percentiles they all report:
 
-Suite `models` (default): every segmentation model x resolution x backend; see assist/bench.py.
-Suite `stereo`: the side-by-side stereo backend's depth error, coverage and time; see
-app/stereo_bench.py. Suite `synth`: frames/s of the synthetic camera (world render + camera and depth models, i.e.
-what `assist synth` does per frame, without disk writes) at 320x240 and 640x480, pinned to
-one CPU core so the figure is per core.
+- `models` (default, `models.py`): every segmentation model x resolution x backend;
+- `synth` (`synth.py`): frames/s of the synthetic camera, per core;
+- `feedback` (`feedback.py`): the planner and scheduler against synthetic ground truth;
+- `live` (`live.py`): the live loop against the model alone;
+- `stereo` (`stereo.py`): the side-by-side stereo backend's depth against the truth;
+- `watchdog` (`watchdog.py`): false alarms and how fast faults are announced;
+- `--report` (`report.py`): the README's table of targets from `docs/results/*.json`.
 """
 
 from __future__ import annotations
@@ -12,56 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import time
 from pathlib import Path
 from typing import Any
 
 from config import SAMPLE_WALK
-
-
-def _pin_one_core() -> str:
-    try:
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-    except (AttributeError, OSError):
-        return "not pinned (no sched_setaffinity here)"
-    import cv2
-
-    cv2.setNumThreads(1)
-    return f"pinned to CPU {cpu}"
-
-
-def bench_synth(frames: int) -> list[dict[str, Any]]:
-    from devices.synthetic.camera import SyntheticCamera
-
-    results = []
-    for profile in ("d435", "zedmini"):
-        for width, height in ((320, 240), (640, 480)):
-            cam = SyntheticCamera(profile, seed=7, frames=frames + 5, width=width, height=height)
-            with cam:
-                for _ in range(3):  # warm-up: shadow map, caches
-                    cam.read()
-                times = []
-                for _ in range(frames):
-                    t0 = time.perf_counter()
-                    cam.read()
-                    times.append(time.perf_counter() - t0)
-            med = statistics.median(times)
-            results.append(
-                {
-                    "suite": "synth",
-                    "profile": profile,
-                    "width": width,
-                    "height": height,
-                    "frames": frames,
-                    "ms_median": round(1000 * med, 2),
-                    "ms_p90": round(1000 * sorted(times)[int(0.9 * (len(times) - 1))], 2),
-                    "fps": round(1.0 / med, 2),
-                    "fps_mean": round(len(times) / sum(times), 2),
-                }
-            )
-    return results
 
 
 def _write_json(path: str | None, results: object) -> int:
@@ -74,7 +32,7 @@ def _write_json(path: str | None, results: object) -> int:
 
 def run_bench(args: argparse.Namespace) -> int:
     if args.report:
-        from app.report import report, update
+        from app.bench.report import report, update
 
         if args.update:
             changed = update(Path(args.update))
@@ -92,20 +50,27 @@ def run_bench(args: argparse.Namespace) -> int:
         return run_stereo_suite(args)
     if args.suite == "watchdog":
         return run_watchdog_suite(args)
-    where = _pin_one_core()
+    return run_synth_suite(args)
+
+
+def run_synth_suite(args: argparse.Namespace) -> int:
+    from app.bench.synth import bench_synth, pin_one_core
+
+    where = pin_one_core()
     frames = args.frames or 40
     print(f"assist bench --suite {args.suite}: {where}, {frames} frames per case")
     results = bench_synth(frames)
     print(f"{'profile':<9} {'size':>9} {'ms median':>10} {'ms p90':>8} {'frames/s':>9}")
     for r in results:
         print(
-            f"{r['profile']:<9} {r['width']}x{r['height']:<5} {r['ms_median']:>10.1f} {r['ms_p90']:>8.1f} {r['fps']:>9.1f}"
+            f"{r['profile']:<9} {r['width']}x{r['height']:<5} {r['ms_median']:>10.1f} "
+            f"{r['ms_p90']:>8.1f} {r['fps']:>9.1f}"
         )
     return _write_json(args.json, results)
 
 
 def run_models_suite(args: argparse.Namespace) -> int:
-    from assist.bench import BACKENDS, SIZES, entries_json, format_table, run_models
+    from app.bench.models import BACKENDS, SIZES, entries_json, format_table, run_models
 
     threads = args.threads or os.cpu_count() or 1
     print(f"assist bench --suite models: {threads} threads, models randomly initialised")
@@ -125,7 +90,7 @@ STEREO_PROFILES = ("zedmini", "prgbd")
 
 
 def run_feedback_suite(args: argparse.Namespace) -> int:
-    from app.feedback_bench import run
+    from app.bench.feedback import run
     from devices.profiles import profile_names
 
     seeds = args.seeds or [11, 12, 13]
@@ -190,7 +155,7 @@ def _print_feedback(label: str, res: dict[str, Any]) -> None:
 
 
 def run_stereo_suite(args: argparse.Namespace) -> int:
-    from app.stereo_bench import report, run
+    from app.bench.stereo import report, run
 
     frames = args.frames or 60
     seed = (args.seeds or [21])[0]
@@ -205,8 +170,8 @@ def run_stereo_suite(args: argparse.Namespace) -> int:
 
 
 def run_watchdog_suite(args: argparse.Namespace) -> int:
+    from app.bench.watchdog import report, run
     from app.segment import default_model
-    from app.watchdog_bench import report, run
 
     walk = Path(args.walk) if args.walk else SAMPLE_WALK
     model = Path(args.model) if args.model else default_model()
@@ -221,7 +186,7 @@ def run_watchdog_suite(args: argparse.Namespace) -> int:
 
 
 def run_live_suite(args: argparse.Namespace) -> int:
-    from app.live_bench import report, run
+    from app.bench.live import report, run
     from app.segment import default_model
 
     walk = Path(args.walk) if args.walk else SAMPLE_WALK

@@ -31,8 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from app.bench.stats import pct
 from app.live import LiveLoop, RunOptions
 from assist.runtime import Segmenter
 from devices.replay import ReplayCamera, open_recording
@@ -180,8 +179,8 @@ def run(
         "pipeline_video_fps": med(("pipeline_video", "fps")),
         # a walk has a few cues per repetition: their latencies are pooled over the repetitions
         "glass_to_cue_n": len(cues),
-        "glass_to_cue_p50_ms": round(float(np.percentile(cues, 50)), 2) if cues else None,
-        "glass_to_cue_p95_ms": round(float(np.percentile(cues, 95)), 2) if cues else None,
+        "glass_to_cue_p50_ms": round(pct(cues, 50), 2) if cues else None,
+        "glass_to_cue_p95_ms": round(pct(cues, 95), 2) if cues else None,
         "glass_to_feedback_p50_ms": med(("pipeline", "glass_to_feedback_ms", "p50")),
         "glass_to_feedback_p95_ms": med(("pipeline", "glass_to_feedback_ms", "p95")),
         "memory": mem,
