@@ -72,21 +72,14 @@ from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError, Intrinsics
 from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
+from feedback.guide import Guide, RoleMasks
 from feedback.haptics import Fanout, RecordingSink, Sink, TimedSink
 from feedback.output import LiveOutput, Tee, open_live_output
-from feedback.planner import (
-    DepthNoise,
-    GravityCheck,
-    Scene,
-    Tracker,
-    depth_hazards,
-    ground_depth,
-    plan,
-)
+from feedback.planner import DepthNoise, Scene, depth_hazards, ground_depth
 from feedback.planner import warm_up as warm_up_planner
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer, SpeechThread
-from feedback.scheduler import Cue, Scheduler, direction_words
+from feedback.scheduler import LOST, Cue, Scheduler, direction_words
 
 log = logging.getLogger("assist.run")
 
@@ -283,7 +276,7 @@ class LiveLoop:
         self._resumed_at: dict[str, float] = {}  # when a held stage's recovery went on
         self._segmenter: SegmenterLike | None = None
         self._failed_outputs: set[str] = set()  # output files an I/O error stopped
-        self._gravity = GravityCheck()  # IMU gravity against the ground seen in depth
+        self._guide: Guide | None = None  # the guidance step (made by the feedback thread)
         self._repeats: DropQueue[int] = DropQueue(4)  # "say that again" presses not yet served
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
 
@@ -621,7 +614,8 @@ class LiveLoop:
 
     def _feedback(self) -> None:
         p, o = self.p, self.o
-        sched, tracker = Scheduler(p, lost_after_s=STALL_S), Tracker()
+        guide = self._guide = Guide(p, Scheduler(p, lost_after_s=STALL_S))
+        sched = guide.scheduler
         self._t_session = 0.0
         wav = WavStream(str(o.out / "audio.wav"), p.volume_db, p.balance)
         live: LiveOutput | None = None
@@ -694,23 +688,16 @@ class LiveLoop:
                                 why = "no depth, stop and wait"
                                 self.counts["no_depth_frames"] += 1
                             else:
-                                scene = _plan(self._gravity.apply(f), job.seg)
-                                distrust = self._gravity.update(scene)
-                                if distrust is not None:
+                                scene = guide.plan(f, RoleMasks.from_segmentation(job.seg))
+                                if guide.distrust is not None:
                                     self.counts["gravity_distrusted"] += 1
-                                    self.event("warning", "imu", distrust)
-                                    self.notice(f"gravity: {distrust}")
-                                if scene.ok:
-                                    scene.best_bearing_deg = tracker.update(scene)
+                                    self.event("warning", "imu", guide.distrust)
+                                    self.notice(f"gravity: {guide.distrust}")
+                                    guide.distrust = None
                         plan1 = time.perf_counter()
                         good = scene is not None and scene.ok
                         self._frame_why = why or None
-                        new = sched.update(
-                            t,
-                            f.index,
-                            scene if good else None,
-                            why or "perception lost, stop and wait",
-                        )
+                        new = guide.schedule(t, f.index, scene, why or LOST)
                         if good:
                             last_good_wall, last_good_t = now, t
                             assert scene is not None
@@ -769,7 +756,8 @@ class LiveLoop:
                         else max(self._t_session, last_good_t + (now - stalled_since))
                     )
                     self._t_session = t_tick if o.fast else self._t_session
-                    for c in sched.update(t_tick, last_index, None, self._why_lost(now)):
+                    lost = sched.update(t_tick, last_index, None, self._why_lost(now), stalled=True)
+                    for c in lost:
                         self._tick_cues.add(id(c))  # a cue with no frame of its own
                         self.lost_delays.append(
                             {
@@ -898,7 +886,7 @@ class LiveLoop:
             self._last_seg_wall is None or now - self._last_seg_wall >= STALL_S
         ):
             return "vision stopped, stop and wait"
-        return self._frame_why or "perception lost, stop and wait"
+        return self._frame_why or LOST
 
     def _depth_check(
         self,
@@ -916,7 +904,8 @@ class LiveLoop:
         f = job.frame
         if f is None or job.cap is None or plane is None or f.index <= last_index:
             return
-        f = self._gravity.apply(f)
+        if self._guide is not None:
+            f = self._guide.gravity.apply(f)
         if now - plane_wall > DEPTH_PLANE_MAX_AGE_S:
             return
         try:
@@ -1237,24 +1226,6 @@ def _drain(cam: Any) -> list[str]:
     return taken
 
 
-def _plan(f: Frame, seg: Any) -> Scene:
-    road = (
-        seg.classes == seg.labels.id_of("road")
-        if "road" in seg.labels.names
-        else np.zeros_like(seg.traversable)
-    )
-    return plan(
-        f.depth,
-        f.intrinsics,
-        seg.traversable,
-        seg.curb,
-        seg.obstacle,
-        road,
-        f.imu.gravity if f.imu else None,
-        noise=DepthNoise.from_meta(f.meta),
-    )
-
-
 def _warm_up(segmenter: SegmenterLike) -> None:
     """A segmenter's own warm-up (the ONNX runtime's first runs are slow), if it has one."""
     warm = getattr(segmenter, "warm_up", None)
@@ -1285,7 +1256,7 @@ def _fixed_phrases(p: FeedbackProfile) -> list[str]:
         "camera lost, stop and wait",
         "vision stopped, stop and wait",
         "no depth, stop and wait",
-        "perception lost, stop and wait",
+        LOST,
         "audio back",
     ]
     if p.modalities.haptics:

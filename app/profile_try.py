@@ -28,11 +28,11 @@ from devices.replay import open_recording
 from devices.schema import ConfigError
 from devices.walk import WalkError
 from feedback.audio import RATE, Mixer
+from feedback.guide import Guide, RoleMasks
 from feedback.haptics import RecordingSink
-from feedback.planner import DepthNoise, Tracker, plan
 from feedback.profile import FeedbackProfile
 from feedback.render import CueRenderer
-from feedback.scheduler import Cue, Scheduler
+from feedback.scheduler import Cue
 
 ASSUMED_SPEED_M_S = 1.2
 
@@ -44,22 +44,11 @@ class TryResult:
     notices: list[str]
 
 
-def _masks(
-    frame: Any, segmenter: Any, labels: LabelSet | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _masks(frame: Any, segmenter: Any, labels: LabelSet | None) -> RoleMasks:
     if segmenter is not None:
-        seg = segmenter.segment(frame)
-        road = (
-            seg.classes == seg.labels.id_of("road")
-            if "road" in seg.labels.names
-            else np.zeros_like(seg.traversable)
-        )
-        return seg.traversable, seg.curb, seg.obstacle, road
+        return RoleMasks.from_segmentation(segmenter.segment(frame))
     assert labels is not None
-    ids = frame.labels
-    role = {r: np.isin(ids, labels.role_ids(r)) for r in ("traversable", "curb", "obstacle")}
-    road = ids == labels.id_of("road") if "road" in labels.names else np.zeros(ids.shape, bool)
-    return role["traversable"], role["curb"], role["obstacle"], road
+    return RoleMasks.from_labels(frame.labels, labels)
 
 
 def try_profile(
@@ -128,7 +117,8 @@ def _try_profile(
     truth = Path(walk) / "synthetic.json"
     if truth.exists():
         speed = float(json.loads(truth.read_text()).get("walking_speed_m_s", speed))
-    sched, tracker, mixer = Scheduler(profile), Tracker(), Mixer(profile.volume_db, profile.balance)
+    guide, mixer = Guide(profile), Mixer(profile.volume_db, profile.balance)
+    sched = guide.scheduler
     haptics = RecordingSink()
     renderer = CueRenderer(profile, mixer, haptics)
     n = len(rec) if frames is None else min(frames, len(rec))
@@ -146,20 +136,9 @@ def _try_profile(
             continue
         t = (f.t_ns - t0) * 1e-9
         duration = t
-        trav, curb, obst, road = _masks(f, segmenter, walk_labels)
-        scene = plan(
-            f.depth,
-            f.intrinsics,
-            trav,
-            curb,
-            obst,
-            road,
-            f.imu.gravity if f.imu else None,
-            noise=DepthNoise.from_meta(f.meta),
-        )
-        if scene.ok:
-            scene.best_bearing_deg = tracker.update(scene)
-        new = sched.update(t, k, scene)
+        masks = _masks(f, segmenter, walk_labels)
+        scene, new = guide.step(t, f, masks)
+        assert scene is not None
         cues += new
         for c in new:
             renderer.cue(c, t)
@@ -168,9 +147,9 @@ def _try_profile(
         if video:
             img = overlay_image(
                 f,
-                trav,
-                curb,
-                obst,
+                masks.traversable,
+                masks.curb,
+                masks.obstacle,
                 scene.best_bearing_deg if scene.ok else None,
                 caption if t < caption_until else "",
                 sched.state.value,

@@ -27,7 +27,7 @@ import dataclasses
 import math
 import statistics
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -101,9 +101,14 @@ class DepthNoise:
 STEP_SIGMAS = 3.0
 
 
+#: What the planner finds on the way: a curb (the curb class), a drop-off or a step (height
+#: edges from depth), an obstacle.
+HazardKind = Literal["curb", "dropoff", "step", "obstacle"]
+
+
 @dataclass
 class Hazard:
-    kind: str  # "curb", "dropoff", "step" or "obstacle"
+    kind: HazardKind
     distance_m: float
     bearing_deg: float
     height_m: float = 0.0  # signed step height (negative = down), obstacles: their height
@@ -506,8 +511,8 @@ def _hazards(
     # obstacles and curbs: the nearest cell; steps: robust over the corridor columns that saw
     # one (median distance and height), so a column that only caught a curb face does not speak
     # for the whole step
-    nearest: dict[str, Hazard] = {}
-    steps: dict[str, list[Hazard]] = {}
+    nearest: dict[HazardKind, Hazard] = {}
+    steps: dict[HazardKind, list[Hazard]] = {}
     for hz in out:
         if hz.kind in ("dropoff", "step"):
             steps.setdefault(hz.kind, []).append(hz)

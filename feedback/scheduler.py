@@ -18,12 +18,25 @@ import functools
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import Literal, get_args
 
 from feedback.planner import Hazard, Scene, nearest_hazard
 from feedback.profile import FeedbackProfile
 
-KINDS = ("direction", "curb", "dropoff", "obstacle", "stop", "lost", "info")
-PRIORITY = {"stop": 0, "lost": 0, "dropoff": 1, "curb": 1, "obstacle": 2, "direction": 3, "info": 4}
+#: What a `lost` cue says when the cause is not known more precisely.
+LOST = "perception lost, stop and wait"
+#: The kinds of cue a walker hears, most urgent first in PRIORITY.
+CueKind = Literal["direction", "curb", "dropoff", "obstacle", "stop", "lost", "info"]
+KINDS: tuple[CueKind, ...] = get_args(CueKind)
+PRIORITY: dict[CueKind, int] = {
+    "stop": 0,
+    "lost": 0,
+    "dropoff": 1,
+    "curb": 1,
+    "obstacle": 2,
+    "direction": 3,
+    "info": 4,
+}
 
 
 class State(enum.Enum):
@@ -40,7 +53,7 @@ class Cue:
 
     t_s: float
     frame: int
-    kind: str
+    kind: CueKind
     bearing_deg: float | None
     distance_m: float | None
     text: str
@@ -100,6 +113,7 @@ class Scheduler:
         self._speech_until = -1.0
         self._last_scene_t: float | None = None
         self._first_t: float | None = None
+        self._fail_t: float | None = None  # the first failed frame since the last good scene
         self._last_bearing: float | None = None
 
     def _speech_s(self, text: str) -> float:
@@ -110,7 +124,7 @@ class Scheduler:
         out: list[Cue],
         t: float,
         frame: int,
-        kind: str,
+        kind: CueKind,
         bearing: float | None,
         distance: float | None,
         text: str,
@@ -143,7 +157,7 @@ class Scheduler:
         c = self.last_cue
         return Cue(t_s, frame, c.kind, c.bearing_deg, c.distance_m, c.text, c.priority, True)
 
-    def alert(self, t_s: float, frame: int, kind: str, text: str) -> Cue:
+    def alert(self, t_s: float, frame: int, kind: CueKind, text: str) -> Cue:
         """A top-priority cue from outside perception (the audio device lost or back).
 
         It interrupts whatever is playing and is never held back by rate limits.
@@ -166,7 +180,12 @@ class Scheduler:
         curb class, only keep a hazard 'seen', so they can warn earlier but never twice)."""
         p = self.p
         warned = False
-        for kind, word in (("dropoff", "drop-off"), ("curb", "curb"), ("obstacle", "obstacle")):
+        warn_kinds: tuple[tuple[CueKind, str], ...] = (
+            ("dropoff", "drop-off"),
+            ("curb", "curb"),
+            ("obstacle", "obstacle"),
+        )
+        for kind, word in warn_kinds:
             hz = nearest(kind) or (nearest("step") if kind == "curb" else None)
             if hz is not None:
                 self._last_seen[kind] = t_s
@@ -235,24 +254,33 @@ class Scheduler:
         t_s: float,
         frame: int,
         scene: Scene | None,
-        lost_text: str = "perception lost, stop and wait",
+        lost_text: str = LOST,
+        stalled: bool = False,
     ) -> list[Cue]:
         """Cues for one frame; `scene` None (or not ok) means perception failed for it.
 
         lost_text: what the `lost` cue says if this failure is the one that crosses
         `lost_after_s` (the live loop names the cause: camera, model, depth).
+        A frame that failed is `lost` once frames have failed for `lost_after_s` in a row: one
+        failed frame after a slow model call (a long gap since the last good scene) is not.
+        `stalled`: no frame came at all (the live loop's watchdog, which has waited itself):
+        `lost` once the last good scene is `lost_after_s` old.
         """
         out: list[Cue] = []
         p = self.p
         if self._first_t is None:
             self._first_t = t_s
         if scene is None or not scene.ok:
-            since = t_s - (self._last_scene_t if self._last_scene_t is not None else self._first_t)
+            last = self._last_scene_t if self._last_scene_t is not None else self._first_t
+            if self._fail_t is None:
+                self._fail_t = t_s
+            since = t_s - (last if stalled else max(last, self._fail_t))
             if self.state is not State.LOST and since >= self.lost_after_s:
                 self.state = State.LOST
                 self._speech_until = -1.0  # this one interrupts whatever was playing
                 self._emit(out, t_s, frame, "lost", None, None, lost_text)
             return out
+        self._fail_t = None
         if self.state is State.LOST:
             # as urgent as "lost": the pedestrian was told to stop and wait
             self._emit(

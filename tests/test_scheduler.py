@@ -190,3 +190,20 @@ def test_verbosity_3_says_what_the_way_ahead_is_every_info_s() -> None:
     assert all(b.t_s - a.t_s >= 10.0 for a, b in itertools.pairwise(info))
     p.verbosity = 2  # below 3: never
     assert [c for c in run(Scheduler(p), [sc(free=12.0)] * 450) if c.kind == "info"] == []
+
+
+def test_one_failed_frame_after_a_slow_model_call_is_not_lost() -> None:
+    s = Scheduler(load_feedback_profile("default"))
+    run(s, [sc()] * 15)  # 1 s of good scenes
+    assert s.update(2.0, 30, None) == []  # 1 s gap (a slow model call), then one failed frame
+    assert [c.kind for c in s.update(2.1, 31, sc())] == []  # and a good one: nothing to say
+    assert [c.text for c in s.update(2.2, 32, None)] == []
+    lost = s.update(2.55, 33, None)  # failing for 0.35 s in a row: lost
+    assert [c.kind for c in lost] == ["lost"]
+
+
+def test_a_watchdog_stall_is_lost_at_once() -> None:
+    s = Scheduler(load_feedback_profile("default"))
+    run(s, [sc()] * 15)
+    lost = s.update(1.5, 15, None, "camera lost, stop and wait", stalled=True)
+    assert [c.text for c in lost] == ["camera lost, stop and wait"]

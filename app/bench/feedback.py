@@ -42,9 +42,8 @@ from devices.frame import Frame
 from devices.labels import load_label_set
 from devices.synthetic.camera import SyntheticCamera
 from devices.walk import Walk
-from feedback.planner import DepthNoise, Tracker, plan
+from feedback.guide import Guide, RoleMasks
 from feedback.profile import load_feedback_profile
-from feedback.scheduler import Scheduler
 
 if TYPE_CHECKING:
     from assist.runtime import Segmenter
@@ -103,21 +102,13 @@ def _route_bearing(
     return -math.degrees(ang)  # positive = to the right, like the planner's bearings
 
 
-def _masks(
-    f: Any, segmenter: Segmenter | None
-) -> tuple[dict[str, np.ndarray], np.ndarray, float | None]:
-    """Role masks and the road mask of a frame: from its labels, or from the segmenter."""
+def _masks(f: Any, segmenter: Segmenter | None) -> tuple[RoleMasks, float | None]:
+    """A frame's role masks: from its labels, or from the segmenter (with its latency, ms)."""
     if segmenter is None:
-        labels = load_label_set("assist")
         assert f.labels is not None
-        role = {
-            r: np.isin(f.labels, labels.role_ids(r)) for r in ("traversable", "curb", "obstacle")
-        }
-        return role, f.labels == labels.id_of("road"), None
+        return RoleMasks.from_labels(f.labels, load_label_set("assist")), None
     seg = segmenter.segment(f)
-    road_ids = [c.id for c in seg.labels.classes if c.name == "road"]
-    role = {"traversable": seg.traversable, "curb": seg.curb, "obstacle": seg.obstacle}
-    return role, np.isin(seg.classes, road_ids), seg.latency_ms
+    return RoleMasks.from_segmentation(seg), seg.latency_ms
 
 
 def run_walk(
@@ -178,7 +169,7 @@ def _run_walk(
 ) -> WalkResult:
     fp = load_feedback_profile(feedback_profile)
     cam = SyntheticCamera(profile, seed=seed, frames=frames, width=size[0], height=size[1])
-    sched, tracker = Scheduler(fp), Tracker()
+    guide = Guide(fp)
     cues: list[tuple[float, str]] = []  # (route distance at the cue, kind)
     edge_seen: list[bool] = []  # per curb/drop-off cue: a world height edge where it points
     errors: list[float] = []
@@ -192,23 +183,12 @@ def _run_walk(
             s_m = float(f.meta["route_s_m"])  # type: ignore[arg-type]
             s_first = s_first if f.index else s_m
             s_last = s_m
-            role, road, seg_ms = _masks(f, segmenter)
+            masks, seg_ms = _masks(f, segmenter)
             if seg_ms is not None:
                 model_ms.append(seg_ms)
             t0 = time.perf_counter()  # from the masks (the runtime's output) to the cues
-            scene = plan(
-                f.depth,
-                f.intrinsics,
-                role["traversable"],
-                role["curb"],
-                role["obstacle"],
-                road,
-                f.imu.gravity if f.imu else None,
-                noise=DepthNoise.from_meta(f.meta),
-            )
-            if scene.ok:
-                scene.best_bearing_deg = tracker.update(scene)
-            new = sched.update(f.t_s, f.index, scene)
+            scene, new = guide.step(f.t_s, f, masks)
+            assert scene is not None
             ms.append(1000 * (time.perf_counter() - t0))
             for c in new:
                 if c.kind in (*WARN_KINDS, "step"):
