@@ -71,6 +71,8 @@ SDKS: dict[str, Sdk] = {
         "pyrealsense2", "pip install 'assist[realsense]' (it brings libusb-package)", LIBUSB
     ),
     "depthai": Sdk("depthai", "pip install 'assist[oak]'"),
+    # Optional: the ZED Mini's IMU for zedmini-uvc (without it: the ground from depth alone).
+    "hid": Sdk("hid", "pip install 'assist[zedimu]' (the ZED Mini's IMU without the ZED SDK)"),
     "pyzed.sl": Sdk(
         "pyzed.sl",
         "install the ZED SDK (needs CUDA and an NVIDIA GPU) and run its get_python_api.py; "
