@@ -440,7 +440,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     from devices.walk import CameraInfo
 
     pick_camera(args)
-    options = camera_options(args, getattr(args, "profile", None))
+    options = camera_options(args, args.camera_profile)
     cam = create_camera(args.camera, **options)
     with cam:
         labels = None
@@ -989,7 +989,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", required=True, help="camera backend (assist cameras)")
     p.add_argument("--out", required=True, help="walk folder to create")
     p.add_argument("--walk", help="replay: the walk folder or .mcap to play")
-    p.add_argument("--profile", help="camera profile (synthetic, d435)")
+    p.add_argument("--camera-profile", help="camera profile (synthetic, d435, the stereo backends)")
     p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
     _device_arguments(p)
     p.add_argument("--frames", type=_count, help="stop after this many frames")

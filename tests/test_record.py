@@ -49,7 +49,7 @@ def test_killing_the_recorder_leaves_a_readable_walk(tmp_path: Path) -> None:
             "record",
             "--camera",
             "synthetic",
-            "--profile",
+            "--camera-profile",
             "oakd",
             "--frames",
             "300",
