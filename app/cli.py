@@ -1006,7 +1006,9 @@ def build_parser() -> argparse.ArgumentParser:
         "train", help="train a model with a recipe (config/train/*.yaml); torchrun-ready"
     )
     p.add_argument(
-        "--config", required=True, help="training recipe YAML, e.g. config/train/default.yaml"
+        "--config",
+        required=True,
+        help="training recipe YAML, e.g. config/train/espnetv2-s1-live.yaml",
     )
     p.add_argument(
         "--out", required=True, help="run folder: last.pt, best.pt, log.jsonl, curves.png"

@@ -1,5 +1,5 @@
-# The recipe of the shipped default model (config/models/default.onnx):
-#   assist train --config config/train/default.yaml --out runs/default
+# The recipe of the from-scratch ERF-PSPNet (config/models/erfpsp-scratch.onnx, the default until 2026-12-18):
+#   assist train --config config/train/erfpsp-scratch.yaml --out runs/erfpsp-scratch
 # The paper's recipe (Adam, focal loss gamma 2, exponential decay, weight decay 2e-4, two stages,
 # its augmentations) at a CPU budget: 2 cores, about an hour. With so few epochs the paper's
 # 5e-5 learning rate (for 300 epochs on Vistas) barely moves a network trained from scratch,
