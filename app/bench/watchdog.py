@@ -46,6 +46,16 @@ class Fault:
     started: float | None = None  # perf_counter when it took effect
 
 
+def _inject(faults: list[Fault], t0: float, hold_s: float) -> None:
+    """The first fault that is due and not yet injected takes effect now: block for hold_s."""
+    now = time.perf_counter()
+    for f in faults:
+        if f.started is None and now - t0 >= f.at_s:
+            f.started = now
+            time.sleep(hold_s)
+            return
+
+
 class StallingCamera(Camera):
     """A replay camera that, at each scheduled time, holds its next frame for `STALL_S`."""
 
@@ -63,12 +73,7 @@ class StallingCamera(Camera):
 
     def read(self) -> Frame:
         frame = self.inner.read()  # paced: returns when the frame is due
-        now = time.perf_counter()
-        for f in self.faults:
-            if f.started is None and now - self.t0[0] >= f.at_s:
-                f.started = now
-                time.sleep(STALL_S)
-                break
+        _inject(self.faults, self.t0[0], STALL_S)
         return frame
 
     def close(self) -> None:
@@ -89,12 +94,7 @@ class HangingSegmenter:
         return getattr(self.inner, name)
 
     def segment(self, frame: Frame) -> Any:
-        now = time.perf_counter()
-        for f in self.faults:
-            if f.started is None and now - self.t0[0] >= f.at_s:
-                f.started = now
-                time.sleep(HANG_S)
-                break
+        _inject(self.faults, self.t0[0], HANG_S)
         return self.inner.segment(frame)
 
 
