@@ -363,7 +363,7 @@ class Walk:
             if not all(math.isfinite(v) for v in r[2:9]):
                 raise WalkError(f"{path / 'poses.csv'}: line {lineno}: the pose is not finite")
             walk.poses[int(r[0])] = _pose_from_row(r[2:9])
-        if meta.labels is not None and not walk._label_set_known():
+        if meta.labels is not None and walk._label_set() is None:
             walk.notes.append(
                 f"walk.yaml: labels: label set '{meta.labels}' is not one this install ships "
                 "(config/labels/); the label images are not checked or used as masks"
@@ -427,26 +427,21 @@ class Walk:
         ext = self.meta.color_format if kind == "color" else "png"
         return self.path / kind / f"{index:06d}.{ext}"
 
-    def _label_set_known(self) -> bool:
+    def _label_set(self) -> Any:
+        """The walk's label set, or None for one this install does not ship."""
         from devices.labels import load_label_set
 
         try:
-            load_label_set(str(self.meta.labels))
+            return load_label_set(str(self.meta.labels))
         except (ConfigError, OSError, ValueError):
-            return False
-        return True
+            return None
 
     def _label_ok(self) -> np.ndarray:
         """bool (256,): which label ids the walk's label set allows (all, for an unknown set)."""
         if self._label_lut is None:
-            from devices.labels import load_label_set
-
             lut = np.ones(256, bool)
-            try:
-                ls = load_label_set(str(self.meta.labels))
-            except (ConfigError, OSError, ValueError):
-                pass  # a label set this install does not ship: ids cannot be checked
-            else:
+            ls = self._label_set()
+            if ls is not None:  # an unknown set: ids cannot be checked
                 lut[:] = False
                 lut[[c.id for c in ls.classes if 0 <= c.id < 256]] = True
                 if 0 <= ls.ignore_index < 256:

@@ -299,11 +299,12 @@ def plan(
     )
     score[free_m < cfg.stop_m] = -np.inf
     no_path = not np.isfinite(score).any()
-    best = None if no_path else float(bearings[int(np.argmax(score))])
+    j = int(np.argmax(score))
+    best = None if no_path else float(bearings[j])
     hazards = _hazards(cfg, occ, curb_cells, hcell, n_x, _step_rows(cfg, n_f, plane, noise))
     lower = valid[valid.shape[0] // 2 :]
     confidence = float(min(1.0, plane.inliers / max(len(sample), 1)) * lower.mean())
-    share = 0.0 if best is None else float(road_share[int(np.argmax(score))])
+    share = 0.0 if best is None else float(road_share[j])
     return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path, off, share)
 
 
