@@ -700,7 +700,7 @@ def cmd_profile_try(args: argparse.Namespace) -> int:
 
 
 def cmd_profile_diff(args: argparse.Namespace) -> int:
-    from app.profile_try import try_profile
+    from app.profile_try import diff_rows, try_profile
     from feedback.profile import load_feedback_profile
 
     out = Path(args.out)
@@ -711,21 +711,9 @@ def cmd_profile_diff(args: argparse.Namespace) -> int:
             Path(args.walk), prof, out / prof.name, frames=args.frames, progress=not args.quiet
         )
         rows.append((prof.name, res.stats))
-    keys = ("cues", "cues_per_minute", "longest_silence_s")
     print(f"{'':<22}" + "".join(f"{n:>16}" for n, _ in rows))
-    for k in keys:
-        print(f"{k:<22}" + "".join(f"{s[k]:>16}" for _, s in rows))
-    kinds = sorted({k for _, s in rows for k in s["cues_per_minute_by_kind"]})
-    for k in kinds:
-        print(
-            f"{k + ' /min':<22}"
-            + "".join(f"{s['cues_per_minute_by_kind'].get(k, 0):>16}" for _, s in rows)
-        )
-    leads = [
-        "{:.1f}".format(min((w["lead_distance_m"] for w in s["warnings"]), default=float("nan")))
-        for _, s in rows
-    ]
-    print(f"{'min warning lead (m)':<22}" + "".join(f"{v:>16}" for v in leads))
+    for label, values in diff_rows([st for _, st in rows]):
+        print(f"{label:<22}" + "".join(f"{v:>16.4g}" for v in values))
     print(f"outputs of each profile in {out}/<profile>/")
     return 0
 
@@ -736,6 +724,19 @@ def cmd_profile_new(args: argparse.Namespace) -> int:
     path = new_profile(args.name, args.from_preset, Path(args.out or f"{args.name}.yaml"))
     print(f"wrote {path}; edit it, then: assist profile try WALK --profile {path}")
     return 0
+
+
+def cmd_studio(args: argparse.Namespace) -> int:
+    from app.studio.serve import serve
+
+    return serve(
+        Path(args.walks),
+        Path(args.profiles),
+        Path(args.out),
+        host=args.host,
+        port=args.port,
+        model=Path(args.model) if args.model else None,
+    )
 
 
 def cmd_models(args: argparse.Namespace) -> int:
@@ -1122,6 +1123,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="YAML file to write [NAME.yaml]")
     p.set_defaults(fn=cmd_profile_new)
 
+    p = sub.add_parser(
+        "studio",
+        help="a local web page to fit a profile: watch, listen, edit, compare A/B, save",
+        description="Serve the studio on this machine only (127.0.0.1) and print its address. "
+        "Walks are listed from --walks (and the bundled sample), profiles from --profiles, where "
+        "saved profiles go; renders are written under --out. Needs: pip install -e '.[studio]'.",
+    )
+    p.add_argument("--walks", default="walks", help="folder of walk folders [walks]")
+    p.add_argument(
+        "--profiles", default="profiles", help="folder of the trainer's profiles [profiles]"
+    )
+    p.add_argument(
+        "--out", default="assist-out/studio", help="where renders go [assist-out/studio]"
+    )
+    p.add_argument("--port", type=int, default=8765, help="port [8765; 0 picks a free one]")
+    p.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on [127.0.0.1; another one warns]"
+    )
+    p.add_argument(
+        "--model", help="ONNX model for the masks [each walk's labels, else the default model]"
+    )
+    p.set_defaults(fn=cmd_studio)
+
     p = sub.add_parser("models", help="the segmentation models with parameters and GMACs")
     p.add_argument(
         "--classes",
@@ -1165,7 +1189,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks, reported as numbers")
     p.add_argument(
         "--suite",
-        choices=("models", "synth", "feedback", "live", "stereo", "watchdog"),
+        choices=("models", "synth", "feedback", "live", "stereo", "watchdog", "studio"),
         default="models",
         help="what to measure [models]",
     )
@@ -1275,6 +1299,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from assist.runtime import ModelError
 
         errors = (*USER_ERRORS, ModelError, DatasetError)
+    if args.command == "studio":
+        from app.studio.serve import StudioError
+
+        errors = (*errors, StudioError)
     if args.command in ("train", "teach"):
         from assist.models.pretrained import PretrainedError
         from assist.teach import TeacherError

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -59,8 +60,13 @@ def try_profile(
     frames: int | None = None,
     progress: bool = True,
     video: bool = True,
+    video_name: str = "overlay.mp4",
+    on_frame: Callable[[int, int], None] | None = None,
 ) -> TryResult:
     """Replay `walk` with `profile` into `out` (cues.jsonl, audio.wav, overlay.mp4, stats.json).
+
+    `video_name` ending in `.webm` writes the overlay as VP8 WebM (what a browser plays; the
+    studio uses it), else MPEG-4. `on_frame(k, n)` is called after each of the n frames.
 
     Everything is written to a temporary folder beside `out` and moved into place only when the
     run succeeds, so a failed try never leaves half its outputs beside an earlier run's. Frames
@@ -73,7 +79,7 @@ def try_profile(
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        res = _try_profile(walk, profile, tmp, model, frames, progress, video)
+        res = _try_profile(walk, profile, tmp, model, frames, progress, video, video_name, on_frame)
         out.mkdir(parents=True, exist_ok=True)
         for item in tmp.iterdir():
             os.replace(item, out / item.name)
@@ -97,6 +103,8 @@ def _try_profile(
     frames: int | None,
     progress: bool,
     video: bool,
+    video_name: str = "overlay.mp4",
+    on_frame: Callable[[int, int], None] | None = None,
 ) -> TryResult:
     rec = open_recording(walk)
     if len(rec) == 0:
@@ -133,6 +141,8 @@ def _try_profile(
             f = rec.frame(k)
         except (WalkError, FrameError, OSError) as exc:  # a bad frame is skipped, as in run
             skipped.append(str(exc))
+            if on_frame is not None:
+                on_frame(k + 1, n)
             continue
         t = (f.t_ns - t0) * 1e-9
         duration = t
@@ -156,12 +166,14 @@ def _try_profile(
             )
             if writer is None:
                 writer = cv2.VideoWriter(
-                    str(out / "overlay.mp4"),
-                    cv2.VideoWriter.fourcc(*"mp4v"),
+                    str(out / video_name),
+                    cv2.VideoWriter.fourcc(*("VP80" if video_name.endswith(".webm") else "mp4v")),
                     rec.meta.fps,
                     (img.shape[1], img.shape[0]),
                 )
             writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        if on_frame is not None:
+            on_frame(k + 1, n)
     if writer is not None:
         writer.release()
     (out / "cues.jsonl").write_text("".join(c.to_json() + "\n" for c in cues))
@@ -211,6 +223,25 @@ def _stats(
         "walking_speed_m_s": speed,
         "audio_rate_hz": RATE,
     }
+
+
+def diff_rows(stats: list[dict[str, Any]]) -> list[tuple[str, list[float | int]]]:
+    """The `profile diff` figures of several tries, one row per figure with one value per try:
+    cues, cues per minute, longest silence, each cue kind's rate, and the shortest warning lead
+    in metres and seconds (NaN where a try warned of nothing)."""
+    rows: list[tuple[str, list[float | int]]] = [
+        (k, [s[k] for s in stats]) for k in ("cues", "cues_per_minute", "longest_silence_s")
+    ]
+    kinds = sorted({k for s in stats for k in s["cues_per_minute_by_kind"]})
+    rows += [(f"{k} /min", [s["cues_per_minute_by_kind"].get(k, 0) for s in stats]) for k in kinds]
+    for key, label in (
+        ("lead_distance_m", "min warning lead (m)"),
+        ("lead_time_s", "min warning lead (s)"),
+    ):
+        rows.append(
+            (label, [min((w[key] for w in s["warnings"]), default=float("nan")) for s in stats])
+        )
+    return rows
 
 
 def new_profile(name: str, preset: str, out: Path) -> Path:

@@ -33,9 +33,11 @@ def spec(
     range: tuple[float, float] | None = None,
     choices: tuple[Any, ...] | None = None,
     unit: str = "",
+    label: str = "",
 ) -> Any:
-    """A dataclass field with validation metadata (range, choices, unit)."""
-    meta = {"range": range, "choices": choices, "unit": unit}
+    """A dataclass field with validation metadata (range, choices, unit) and, for fields a
+    person edits in a form, a short `label`."""
+    meta = {"range": range, "choices": choices, "unit": unit, "label": label}
     if isinstance(default, list | dict) or (
         dataclasses.is_dataclass(default) and getattr(default, "__hash__", None) is None
     ):
@@ -118,14 +120,18 @@ def read_yaml(path: Path | str, error: type[Exception] = ConfigError) -> Any:
     """Parse a YAML file safely; every way it can be unreadable is one `error` naming the file
     (missing, a folder, not UTF-8 text, too large, not valid YAML, too many aliases)."""
     path = Path(path)
-    text = read_text_file(path, error)
+    return parse_yaml(read_text_file(path, error), str(path), error)
+
+
+def parse_yaml(text: str, source: str, error: type[Exception] = ConfigError) -> Any:
+    """YAML text from `source` (a file name) parsed safely, as `read_yaml` does."""
     try:
         return yaml.load(text, Loader=_BoundedLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" (line {mark.line + 1})" if mark is not None else ""
         raise error(
-            f"{path}: not valid YAML{line}: {getattr(exc, 'problem', None) or exc}"
+            f"{source}: not valid YAML{line}: {getattr(exc, 'problem', None) or exc}"
         ) from None
 
 
@@ -249,3 +255,66 @@ def _check(f: dataclasses.Field[Any], value: Any, source: str, path: str) -> Non
     choices = f.metadata.get("choices")
     if choices is not None and value not in choices:
         raise ConfigError(f"{source}: '{path}' = {value!r}: expected one of {list(choices)}")
+
+
+def field_comments(cls: type) -> dict[str, str]:
+    """The comment lines written just above each field of dataclass `cls` in its source (the
+    schema's own documentation: '# Warn of curbs ... closer than this.' above `warn_m`), joined
+    into one line per field; fields without a comment are absent."""
+    import inspect
+
+    try:
+        lines = inspect.getsource(cls).splitlines()
+    except (OSError, TypeError):
+        return {}
+    names = {f.name for f in dataclasses.fields(cls)}
+    out: dict[str, str] = {}
+    pending: list[str] = []
+    for line in lines:
+        text = line.strip()
+        if text.startswith("#"):
+            pending.append(text.lstrip("#").strip())
+            continue
+        name = text.split(":", 1)[0].strip()
+        if name in names and pending:
+            out[name] = " ".join(pending)
+        pending = []
+    return out
+
+
+def describe(cls: type, path: str = "") -> list[dict[str, Any]]:
+    """Every field of dataclass `cls` as plain data for a form: dotted `path`, `type` (bool,
+    int, float, str, or group for a nested dataclass with its own `fields`), `default`, `range`,
+    `choices`, `unit`, `label` (the spec's, else the name in words) and `help` (the field's
+    source comment)."""
+    hints = get_type_hints(cls)
+    docs = field_comments(cls)
+    out: list[dict[str, Any]] = []
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        key = _join(path, f.name)
+        default: Any = None
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        label = f.metadata.get("label") or f.name.replace("_", " ").capitalize()
+        item: dict[str, Any] = {
+            "name": f.name,
+            "path": key,
+            "label": label,
+            "help": docs.get(f.name, ""),
+        }
+        if dataclasses.is_dataclass(tp):
+            item["type"] = "group"
+            item["fields"] = describe(tp, key)  # type: ignore[arg-type]
+        else:
+            item["type"] = _describe(tp)
+            item["default"] = to_dict(default)
+            lo_hi = f.metadata.get("range")
+            item["range"] = list(lo_hi) if lo_hi is not None else None
+            choices = f.metadata.get("choices")
+            item["choices"] = list(choices) if choices is not None else None
+            item["unit"] = f.metadata.get("unit") or ""
+        out.append(item)
+    return out

@@ -7,6 +7,7 @@ its method in its docstring, and `stats` for the percentiles they all report:
 - `live` (`live.py`): the live loop against the model alone;
 - `stereo` (`stereo.py`): the side-by-side stereo backend's depth against the truth;
 - `watchdog` (`watchdog.py`): false alarms and how fast faults are announced;
+- `studio` (`studio.py`): how long the studio page's first render takes;
 - `--report` (`report.py`): the README's table of targets from `docs/results/*.json`.
 """
 
@@ -50,6 +51,8 @@ def run_bench(args: argparse.Namespace) -> int:
         return run_stereo_suite(args)
     if args.suite == "watchdog":
         return run_watchdog_suite(args)
+    if args.suite == "studio":
+        return run_studio_suite(args)
     return run_synth_suite(args)
 
 
@@ -181,6 +184,20 @@ def run_watchdog_suite(args: argparse.Namespace) -> int:
         flush=True,
     )
     res = run(model, walk, args.seconds, args.reps, args.profile)
+    print(report(res))
+    return _write_json(args.json, res)
+
+
+def run_studio_suite(args: argparse.Namespace) -> int:
+    from app.bench.studio import report, run
+
+    walk = Path(args.walk) if args.walk else SAMPLE_WALK
+    print(
+        f"assist bench --suite studio: {walk.name}, {os.cpu_count()} cores; {args.reps} rounds "
+        "of the page's start and a render with the default preset",
+        flush=True,
+    )
+    res = run(args.reps, walk)
     print(report(res))
     return _write_json(args.json, res)
 

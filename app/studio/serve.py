@@ -1,0 +1,55 @@
+"""Start the studio's web server (uvicorn) on a socket bound here, so that a busy port or a bad
+address is one line from the CLI, not a server log."""
+
+from __future__ import annotations
+
+import socket
+import sys
+from pathlib import Path
+
+LOCAL = ("127.0.0.1", "localhost", "::1")
+
+
+class StudioError(RuntimeError):
+    """The studio cannot start (its extra is not installed); one line for people."""
+
+
+def serve(
+    walks: Path,
+    profiles: Path,
+    work: Path,
+    host: str = "127.0.0.1",
+    port: int = 8765,
+    model: Path | None = None,
+) -> int:
+    """Serve the studio until Ctrl+C; prints the address to open."""
+    try:
+        import uvicorn
+
+        from app.studio.server import StudioConfig, create_app
+    except ImportError as exc:
+        raise StudioError(
+            f"the studio needs its extra ({exc.name} is missing): pip install -e '.[studio]'"
+        ) from None
+    if host not in LOCAL:
+        print(
+            f"warning: serving on {host}: anyone who can reach this machine can open the studio, "
+            "read these walks and profiles and save profiles; use 127.0.0.1 unless you mean it",
+            file=sys.stderr,
+        )
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise OSError(exc.errno, f"cannot listen on {host}:{port} ({exc.strerror})") from None
+    app = create_app(StudioConfig(walks=walks, profiles=profiles, work=work, model=model))
+    bound = sock.getsockname()[1]
+    shown = f"[{host}]" if family == socket.AF_INET6 else host
+    print(f"assist studio: open http://{shown}:{bound}/ in a browser (Ctrl+C stops)")
+    print(f"  walks from {walks} (and the bundled sample), profiles saved in {profiles}")
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False))
+    server.run(sockets=[sock])
+    return 0
