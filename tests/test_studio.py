@@ -340,3 +340,41 @@ def test_the_cli_serves_on_localhost_and_warns_for_another_address(
     with pytest.raises(SystemExit):
         main(["studio", "--help"])
     assert "127.0.0.1" in capsys.readouterr().out
+
+
+def test_a_synthetic_walk_is_made_into_the_walks_folder_never_over_one(
+    client: TestClient, folders: dict[str, Path]
+) -> None:
+    assert "zedmini" in client.get("/api/cameras").json()["cameras"]
+    job = client.post("/api/synth", json={"camera": "d435", "seed": 7, "seconds": 2}).json()
+    done = _wait(client, job["id"])
+    assert done["state"] == "done" and done["kind"] == "synth", done
+    walks = {w["name"]: w for w in client.get("/api/walks").json()["walks"]}
+    made = walks["synth-d435-7"]
+    assert made["frames"] == 30 and made["camera"] == "d435" and made["synthetic"]
+    before = sorted(p.name for p in (folders["walks"] / "synth-d435-7").rglob("*"))
+    again = client.post("/api/synth", json={"camera": "d435", "seed": 7, "seconds": 2})
+    assert again.status_code == 409 and "already exists" in again.json()["error"]
+    assert sorted(p.name for p in (folders["walks"] / "synth-d435-7").rglob("*")) == before
+    for bad in (
+        {"camera": "../d435", "seed": 1, "seconds": 2},
+        {"camera": "d435", "seed": -1, "seconds": 2},
+        {"camera": "d435", "seed": 1, "seconds": 1000},
+        {"camera": "d435", "seed": "1; rm -rf /", "seconds": 2},
+    ):
+        assert client.post("/api/synth", json=bad).status_code == 422, bad
+    assert client.get(f"/api/jobs/{done['id']}/files/stats.json").status_code == 404
+    render = client.post("/api/render", json={"walk": "synth-d435-7", "values": _values(client)})
+    assert _wait(client, render.json()["id"])["state"] == "done"
+    shutil.rmtree(folders["walks"] / "synth-d435-7")
+
+
+def test_the_studio_bench_times_a_real_server_round() -> None:
+    pytest.importorskip("uvicorn", reason="the studio extra (uvicorn) is not installed")
+    from app.bench.studio import report, run
+
+    res = run(reps=1)
+    assert len(res["rounds"]) == 1 and res["rounds"][0]["frames"] == 105
+    assert res["first_render_s"] == res["rounds"][0]["render_s"] > 0
+    assert res["rounds"][0]["total_s"] >= res["rounds"][0]["render_s"]
+    assert "first render" in report(res)

@@ -198,6 +198,16 @@ def test_a_trainer_fits_a_profile_in_the_page(
     ]
     _own_accessibility_checks(browser)
 
+    # No terminal needed for a walk either: make a synthetic one in the page.
+    browser.find_element(By.CSS_SELECTOR, "#synth summary").click()
+    Select(browser.find_element(By.ID, "synth-camera")).select_by_value("glasses")
+    _set(browser.find_element(By.ID, "synth-seconds"), "2")
+    browser.find_element(By.ID, "synth-make").click()
+    _until(lambda: "Made" in browser.find_element(By.ID, "synth-state").text, 60, "the walk")
+    assert Select(browser.find_element(By.ID, "walk")).first_selected_option.get_attribute(
+        "value"
+    ) == ("synth-glasses-3")
+    shot("synthetic-walk")
     Select(browser.find_element(By.ID, "walk")).select_by_value("sample")
     assert "sample" in browser.find_element(By.ID, "walk-info").text
     # An invalid value is refused with the schema's message, before anything runs.

@@ -256,6 +256,14 @@ ROWS = (
         lambda v: v == 0,
         "",
     ),
+    Row(
+        "Studio: the page's first render of the sample walk",
+        "< 10 s",
+        "studio.json",
+        _key("first_render_s"),
+        lambda v: v < 10.0,
+        " s",
+    ),
 )
 
 COMMANDS = {
@@ -267,6 +275,7 @@ COMMANDS = {
     "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
     "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 450 --json docs/results/feedback_stereo.json",
     "watchdog.json": "assist bench --suite watchdog --seconds 120 --reps 3 --json docs/results/watchdog.json",
+    "studio.json": "assist bench --suite studio --reps 3 --json docs/results/studio.json",
 }
 
 

@@ -1,4 +1,5 @@
-"""The studio's render queue: `assist profile try` runs, one at a time, in order.
+"""The studio's render queue: `assist profile try` runs (and synthetic walks being made), one
+at a time, in order.
 
 A render is slow next to a web request (seconds on two cores), so the page asks for one and
 polls it. One worker thread runs the jobs first come, first served: a second render asked for
@@ -29,8 +30,9 @@ class Job:
     id: str
     walk: Path
     walk_name: str
-    profile: FeedbackProfile
+    profile: FeedbackProfile | None  # None: the job makes the synthetic walk `synth`
     out: Path
+    synth: tuple[str, int, int] | None = None  # camera profile, seed, frames
     state: JobState = "queued"
     done_frames: int = 0
     total_frames: int = 0
@@ -46,7 +48,8 @@ class Job:
         return {
             "id": self.id,
             "walk": self.walk_name,
-            "profile": self.profile.name,
+            "kind": "render" if self.profile is not None else "synth",
+            "profile": self.profile.name if self.profile is not None else "",
             "state": self.state,
             "position": position,
             "done_frames": self.done_frames,

@@ -41,6 +41,7 @@ STATIC = Path(__file__).parent / "static"
 MAX_BODY = 64 * 1024  # a profile is about 1 KiB; nothing the page sends is larger
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 BUNDLED = "sample"
+SYNTH_FPS = 15.0  # synthetic walks made in the page: 320x240 at 15 fps, as the sample
 FILES = {
     "overlay.webm": "video/webm",
     "audio.wav": "audio/wav",
@@ -216,7 +217,57 @@ class Studio:
 
         return self.queue.submit(make)
 
+    def synth(self, camera: Any, seed: Any, seconds: Any) -> Job:
+        """Queue a synthetic walk (`assist synth`) into the walks folder, never over a walk."""
+        cameras = sorted(p.stem for p in (CONFIG_DIR / "cameras").glob("*.yaml"))
+        if camera not in cameras:
+            raise RequestError(f"camera '{camera}': expected one of {', '.join(cameras)}", 422)
+        for what, v, lo, hi in (("seed", seed, 0, 10**6), ("seconds", seconds, 2, 120)):
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise RequestError(
+                    f"{what} = {v!r}: expected a whole number from {lo} to {hi}", 422
+                )
+        name = f"synth-{camera}-{seed}"
+        out = self.cfg.walks / name
+        if out.exists():
+            raise RequestError(f"{out}: already exists; pick it, or choose another seed", 409)
+
+        def make(job_id: str) -> Job:
+            return Job(
+                id=job_id,
+                walk=out,
+                walk_name=name,
+                profile=None,
+                out=self.cfg.work / job_id,
+                synth=(camera, seed, int(seconds * SYNTH_FPS)),
+            )
+
+        return self.queue.submit(make)
+
+    def _synth(self, job: Job, on_frame: Callable[[int, int], None]) -> None:
+        import shutil
+
+        from devices.synthetic.record import render_walk
+
+        assert job.synth is not None
+        camera, seed, n = job.synth
+        self.cfg.walks.mkdir(parents=True, exist_ok=True)
+        tmp = self.cfg.walks / f".{job.walk_name}.partial"
+        shutil.rmtree(tmp, ignore_errors=True)
+        on_frame(0, n)
+        try:
+            render_walk(tmp, camera, seed, n, size=(320, 240), fps=SYNTH_FPS, progress=False)
+            if job.walk.exists():
+                raise RequestError(f"{job.walk}: appeared meanwhile; not overwritten", 409)
+            os.replace(tmp, job.walk)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        on_frame(n, n)
+
     def _render(self, job: Job, on_frame: Callable[[int, int], None]) -> None:
+        if job.profile is None:
+            self._synth(job, on_frame)
+            return
         res = try_profile(
             job.walk,
             job.profile,
@@ -373,6 +424,15 @@ def create_app(cfg: StudioConfig) -> Starlette:
         job = studio.submit(str(body.get("walk", "")), body.get("values"))
         return JSONResponse(job.public(studio.queue.position(job)), status_code=202)
 
+    async def synth(request: Request) -> Response:
+        body = await _body(request)
+        job = studio.synth(body.get("camera"), body.get("seed"), body.get("seconds"))
+        return JSONResponse(job.public(studio.queue.position(job)), status_code=202)
+
+    async def cameras(request: Request) -> Response:
+        names = sorted(p.stem for p in (CONFIG_DIR / "cameras").glob("*.yaml"))
+        return JSONResponse({"cameras": names})
+
     async def job(request: Request) -> Response:
         j = studio.job(request.path_params["job"])
         return JSONResponse(j.public(studio.queue.position(j)))
@@ -380,6 +440,8 @@ def create_app(cfg: StudioConfig) -> Starlette:
     async def job_file(request: Request) -> Response:
         j = studio.job(request.path_params["job"])
         name = request.path_params["file"]
+        if j.profile is None:
+            raise RequestError(f"{j.id} made a walk; it has no files of its own", 404)
         if name == "captions.vtt" and j.state == "done":
             return Response(
                 captions_vtt(j.cues, j.stats.get("duration_s", 0.0)), media_type="text/vtt"
@@ -392,6 +454,8 @@ def create_app(cfg: StudioConfig) -> Starlette:
 
     async def compare(request: Request) -> Response:
         a, b = (studio.job(request.query_params.get(k, "")) for k in ("a", "b"))
+        if a.profile is None or b.profile is None:
+            raise RequestError("only renders of profiles can be compared", 409)
         if a.state != "done" or b.state != "done":
             raise RequestError("both renders must be done to compare them", 409)
         rows = diff_rows([a.stats, b.stats])
@@ -419,6 +483,8 @@ def create_app(cfg: StudioConfig) -> Starlette:
         Route("/api/download", download, methods=["POST"]),
         Route("/api/open", open_file, methods=["POST"]),
         Route("/api/render", render, methods=["POST"]),
+        Route("/api/synth", synth, methods=["POST"]),
+        Route("/api/cameras", cameras),
         Route("/api/jobs/{job}", job),
         Route("/api/jobs/{job}/files/{file}", job_file),
         Route("/api/compare", compare),

@@ -82,6 +82,40 @@ function showWalk() {
   img.hidden = false;
 }
 
+async function loadCameras() {
+  const data = await api("/api/cameras");
+  const sel = $("synth-camera");
+  for (const c of data.cameras) {
+    const opt = document.createElement("option");
+    opt.value = c; opt.textContent = c;
+    sel.appendChild(opt);
+  }
+  sel.value = data.cameras.includes("zedmini") ? "zedmini" : data.cameras[0];
+}
+
+async function makeWalk() {
+  const body = {
+    camera: $("synth-camera").value,
+    seed: Number($("synth-seed").value),
+    seconds: Number($("synth-seconds").value),
+  };
+  const out = $("synth-state");
+  try {
+    let job = await api("/api/synth", body);
+    while (job.state === "queued" || job.state === "running") {
+      out.textContent = job.state === "queued" ? `Queued (${job.position} ahead)` : `Making frame ${job.done_frames} of ${job.total_frames}`;
+      await new Promise((r) => window.setTimeout(r, POLL_MS));
+      job = await api(`/api/jobs/${job.id}`);
+    }
+    if (job.state === "failed") { out.textContent = `Failed: ${job.error}`; showAlert(job.error); return; }
+    await loadWalks();
+    $("walk").value = job.walk;
+    showWalk();
+    out.textContent = `Made ${job.walk}; it is now the chosen walk.`;
+    say(out.textContent);
+  } catch (err) { out.textContent = ""; showAlert(err.message); }
+}
+
 // ---------------------------------------------------------------- profiles and the form
 async function loadProfiles() {
   const data = await api("/api/profiles");
@@ -207,7 +241,9 @@ function setValues(side, values) {
 }
 
 function getValues(side) {
-  const values = { name: state.sides[side].name || "studio" };
+  // The render is named as it would be saved, so A and B read apart in the comparison.
+  const saveAs = $(`${side}-name`).value.trim();
+  const values = { name: saveAs || state.sides[side].name || "studio" };
   for (const el of $(`${side}-form`).querySelectorAll("[data-path]")) {
     const keys = el.dataset.path.split(".");
     let v;
@@ -355,7 +391,7 @@ function showResult(side, job) {
   video.innerHTML = "";
   video.src = `${base}overlay.webm`;
   const track = document.createElement("track");
-  track.kind = "captions"; track.srclang = "en"; track.label = "Cues"; track.default = true;
+  track.kind = "captions"; track.srclang = "en"; track.label = "Cues";
   track.src = `${base}captions.vtt`;
   video.appendChild(track);
   audio.src = `${base}audio.wav`;
@@ -378,7 +414,7 @@ function showResult(side, job) {
     b.className = `mark kind-${cue.kind}`;
     b.id = `${side}-cue-${i}`;
     b.textContent = k.mark;
-    b.style.left = `${(100 * cue.t_s) / Math.max(duration, 0.001)}%`;
+    b.style.left = `calc(1rem + (100% - 2rem) * ${cue.t_s / Math.max(duration, 0.001)})`;
     b.setAttribute("aria-label", cueWords(cue, job.stats));
     b.title = cueWords(cue, job.stats);
     b.dataset.t = cue.t_s;
@@ -463,7 +499,7 @@ function updateTime(side, at) {
   seek.setAttribute("aria-valuetext", `${fmt(t)} s of ${fmt(d)} s`);
   $(`${side}-time`).textContent = `${fmt(t)} s of ${fmt(d)} s`;
   const now = $(`${side}-now`);
-  if (now) now.style.left = `${(100 * t) / Math.max(d, 0.001)}%`;
+  if (now) now.style.left = `calc(1rem + (100% - 2rem) * ${t / Math.max(d, 0.001)})`;
   let caption = "";
   for (const cue of job.cues) if (cue.t_s <= t + 0.05 && t < cue.t_s + 2.5 && cue.text) caption = cue.text;
   const cap = $(`${side}-caption`);
@@ -615,7 +651,8 @@ async function main() {
     state.schema = await api("/api/schema");
     buildSide("A");
     buildSide("B");
-    await Promise.all([loadWalks(), loadProfiles()]);
+    await Promise.all([loadWalks(), loadProfiles(), loadCameras()]);
+    $("synth-make").addEventListener("click", makeWalk);
     $("walk").addEventListener("change", () => { showWalk(); compare(); });
     $("A-start").value = "preset/default";
     $("B-start").value = "preset/default";
