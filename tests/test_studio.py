@@ -8,6 +8,7 @@ import json
 import re
 import shutil
 import socket
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -81,7 +82,7 @@ def test_the_page_and_its_files_ship_and_fetch_nothing_from_outside(client: Test
 
 
 def test_walks_list_the_sample_the_folder_and_a_broken_walk_with_its_error(
-    client: TestClient,
+    client: TestClient, folders: dict[str, Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
     walks = {w["name"]: w for w in client.get("/api/walks").json()["walks"]}
     assert walks["sample"]["bundled"] and walks["sample"]["frames"] == 105
@@ -89,6 +90,8 @@ def test_walks_list_the_sample_the_folder_and_a_broken_walk_with_its_error(
     assert walks["street"]["frames"] == 8 and walks["street"]["error"] == ""
     err = walks["broken"]["error"]
     assert "broken" in err and "walk.yaml" in err and "\n" not in err
+    assert main(["walk", "info", str(folders["walks"] / "broken")]) != 0
+    assert capsys.readouterr().err.strip() == f"assist: error: {err}"  # the CLI's own line
     sheet = client.get("/api/walks/sample/thumbnail.jpg")
     assert sheet.status_code == 200 and sheet.content[:3] == b"\xff\xd8\xff"
     assert client.get("/api/walks/broken/thumbnail.jpg").status_code == 422
@@ -378,3 +381,12 @@ def test_the_studio_bench_times_a_real_server_round() -> None:
     assert res["first_render_s"] == res["rounds"][0]["render_s"] > 0
     assert res["rounds"][0]["total_s"] >= res["rounds"][0]["render_s"]
     assert "first render" in report(res)
+
+
+def test_without_the_studio_extra_the_cli_says_what_to_install(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "uvicorn", None)  # as if it were not installed
+    assert main(["studio", "--port", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install -e '.[studio]'" in err and "uvicorn" in err and "Traceback" not in err
