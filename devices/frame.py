@@ -93,6 +93,8 @@ class Frame:
     color: uint8 HxWx3, RGB.
     depth: float32 HxW metres, NaN where invalid, aligned to color.
     labels: optional uint8 HxW class ids of the walk's label set (255 = ignore).
+    pose: optional 4x4 camera-to-world transform (synthetic walks, recorded poses.csv).
+    route_s_m: optional distance along the synthetic route at this frame, metres.
     """
 
     color: np.ndarray
@@ -102,6 +104,8 @@ class Frame:
     intrinsics: Intrinsics
     imu: Imu | None = None
     labels: np.ndarray | None = None
+    pose: np.ndarray | None = None
+    route_s_m: float | None = None
     meta: dict[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:

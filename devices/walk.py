@@ -273,8 +273,8 @@ class WalkWriter:
             fh = self._csv("imu.csv", IMU_HEADER)
             fh.write(f"{n},{frame.t_ns},{g[0]:.6f},{g[1]:.6f},{g[2]:.6f}\n")
             fh.flush()
-        pose = frame.meta.get("pose")
-        if isinstance(pose, np.ndarray):
+        pose = frame.pose
+        if pose is not None:
             fh = self._csv("poses.csv", POSES_HEADER)
             fh.write(f"{n},{frame.t_ns}," + ",".join(f"{v:.6f}" for v in _pose_row(pose)) + "\n")
             fh.flush()
@@ -513,8 +513,6 @@ class Walk:
                 "fb_px_m": d.stereo_fb_px_m,
                 "disparity_px": d.stereo_disparity_px,
             }
-        if index in self.poses:
-            meta["pose"] = self.poses[index]
         try:
             return Frame(
                 color=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB),
@@ -524,6 +522,7 @@ class Walk:
                 intrinsics=self.intrinsics,
                 imu=imu,
                 labels=ids,
+                pose=self.poses.get(index),
                 meta=meta,
             )
         except FrameError as exc:

@@ -55,14 +55,14 @@ def ideal_frame():  # type: ignore[no-untyped-def]
         for _ in range(20):
             f = cam.read()
         assert cam.world is not None
-        pose = f.meta["pose"]
+        pose = f.pose
         ground = float(cam.world.ground_z(np.array(pose[0, 3]), np.array(pose[1, 3])))
     return f, ground
 
 
 def test_ransac_plane_is_within_1cm_and_half_a_degree(ideal_frame) -> None:  # type: ignore[no-untyped-def]
     f, ground = ideal_frame
-    pose = f.meta["pose"]
+    pose = f.pose
     mask, plane = ransac_f(f.depth, f.intrinsics, f.imu.gravity, RansacParams())
     assert plane is not None
     n_true = pose[:3, :3].T @ np.array([0.0, 0.0, 1.0])

@@ -10,11 +10,12 @@ def test_a_cue_pointing_at_a_real_step_finds_its_edge_and_open_ground_does_not()
         f = cam.read()
         assert cam.route is not None
         step = cam.route.hazards[0]  # a step 2.8 m ahead, straight along the route
-        d = step.s_m - float(f.meta["route_s_m"])  # type: ignore[arg-type]
-        pose = f.meta["pose"]
-        assert _edge_there(cam, pose, 0.0, d)  # type: ignore[arg-type]
-        assert not _edge_there(cam, pose, 0.0, 1.0)  # type: ignore[arg-type]
-        assert not _edge_there(cam, pose, 0.0, d + 1.2)  # type: ignore[arg-type]
+        assert f.route_s_m is not None and f.pose is not None
+        d = step.s_m - f.route_s_m
+        pose = f.pose
+        assert _edge_there(cam, pose, 0.0, d)
+        assert not _edge_there(cam, pose, 0.0, 1.0)
+        assert not _edge_there(cam, pose, 0.0, d + 1.2)
 
 
 def test_model_masks_drive_the_same_scoring(tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -88,6 +88,6 @@ def test_frames_end_and_poses_move() -> None:
     with SyntheticCamera("oakd", seed=3, width=64, height=48, frames=4) as cam:
         frames = list(cam)
     assert [f.index for f in frames] == [0, 1, 2, 3]
-    poses = [f.meta["pose"] for f in frames]
+    poses = [f.pose for f in frames]
     assert np.linalg.norm(poses[3][:3, 3] - poses[0][:3, 3]) > 0.1
     assert frames[1].t_ns - frames[0].t_ns == pytest.approx(1e9 / 15, abs=1)

@@ -24,7 +24,7 @@ def fit_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
 def world_points(frame) -> np.ndarray:  # type: ignore[no-untyped-def]
     """Back-project depth to world coordinates with the frame's ground-truth pose."""
     pts = frame.intrinsics.backproject(frame.depth)
-    pose = frame.meta["pose"]
+    pose = frame.pose
     return pts @ pose[:3, :3].T + pose[:3, 3]
 
 
@@ -53,7 +53,7 @@ def test_road_plane_gives_the_camera_height(ideal_walk: Path) -> None:
         pts = f.intrinsics.backproject(f.depth)[road]  # camera frame
         _, d = fit_plane(pts)
         # distance of the optical centre to the road plane = camera height above the road (z = 0)
-        assert abs(abs(d) - f.meta["pose"][2, 3]) < 0.02
+        assert abs(abs(d) - f.pose[2, 3]) < 0.02
         checked += 1
     assert checked >= 3
 

@@ -28,7 +28,7 @@ def make_frame(k: int, intr: Intrinsics, rng: np.random.Generator) -> Frame:
         intrinsics=intr,
         imu=Imu(gravity=np.array([0.0, 0.6, 0.8])),
         labels=rng.integers(0, 12, (h, w), dtype=np.uint8),
-        meta={"pose": pose},
+        pose=pose,
     )
 
 
@@ -62,7 +62,7 @@ def test_round_trip_is_exact_for_depth_labels_and_metadata(tmp_path: Path) -> No
         assert np.array_equal(g.labels, f.labels)
         assert g.t_ns == f.t_ns
         assert g.imu is not None and np.allclose(g.imu.gravity, [0.0, 0.6, 0.8])
-        assert np.allclose(g.meta["pose"], f.meta["pose"], atol=1e-6)
+        assert np.allclose(g.pose, f.pose, atol=1e-6)
     meta = yaml.safe_load((tmp_path / "w" / "walk.yaml").read_text())
     assert meta["format"] == "assist-walk/1" and meta["depth"] == {
         "unit": "mm",

@@ -153,9 +153,7 @@ def _frames(cam: SyntheticCamera, pair: tuple[Any, Walk] | None) -> Iterator[Fra
     sbs, walk = pair
     for k, s in enumerate(sbs):
         pose, s_m = cam.pose_at(k / cam.fps)
-        yield dataclasses.replace(
-            s, labels=walk.frame(k).labels, meta={**s.meta, "pose": pose, "route_s_m": s_m}
-        )
+        yield dataclasses.replace(s, labels=walk.frame(k).labels, pose=pose, route_s_m=s_m)
 
 
 def _run_walk(
@@ -180,7 +178,8 @@ def _run_walk(
         assert cam.route is not None
         hazards = list(cam.route.hazards)
         for f in _frames(cam, pair):
-            s_m = float(f.meta["route_s_m"])  # type: ignore[arg-type]
+            assert f.route_s_m is not None and f.pose is not None  # a synthetic frame has both
+            s_m = f.route_s_m
             s_first = s_first if f.index else s_m
             s_last = s_m
             masks, seg_ms = _masks(f, segmenter)
@@ -194,8 +193,8 @@ def _run_walk(
                 if c.kind in (*WARN_KINDS, "step"):
                     cues.append((s_m, c.kind))
                 if c.kind in WARN_KINDS:
-                    edge_seen.append(_edge_there(cam, f.meta["pose"], c.bearing_deg, c.distance_m))  # type: ignore[arg-type]
-            truth = _route_bearing(cam, f.meta["pose"], s_m)  # type: ignore[arg-type]
+                    edge_seen.append(_edge_there(cam, f.pose, c.bearing_deg, c.distance_m))
+            truth = _route_bearing(cam, f.pose, s_m)
             if truth is not None and scene.best_bearing_deg is not None:
                 errors.append(abs(scene.best_bearing_deg - truth))
     # approaches: hazards the walker reached after having seen at least 2 m of approach

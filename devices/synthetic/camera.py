@@ -126,7 +126,9 @@ class SyntheticCamera(Camera):
             intrinsics=self.intrinsics,
             imu=Imu(gravity=gravity),
             labels=labels,
-            meta={"pose": pose, "route_s_m": s_m, "seed": self.seed, "profile": self.profile.name},
+            pose=pose,
+            route_s_m=s_m,
+            meta={"seed": self.seed, "profile": self.profile.name},
         )
 
     def close(self) -> None:

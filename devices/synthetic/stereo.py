@@ -125,7 +125,8 @@ def render_stereo_walk(
                         intrinsics=K,
                         imu=Imu(gravity=pose[:3, :3].T @ np.array([0.0, 0.0, -1.0])),
                         labels=labels,
-                        meta={"pose": pose, "route_s_m": s_m},
+                        pose=pose,
+                        route_s_m=s_m,
                     )
                 )
         writer.release()
