@@ -390,3 +390,14 @@ def test_without_the_studio_extra_the_cli_says_what_to_install(
     assert main(["studio", "--port", "0"]) == 2
     err = capsys.readouterr().err
     assert "pip install -e '.[studio]'" in err and "uvicorn" in err and "Traceback" not in err
+
+
+def test_a_request_for_another_host_name_is_refused(folders: dict[str, Path]) -> None:
+    cfg = StudioConfig(walks=folders["walks"], profiles=folders["profiles"], work=folders["work"])
+    app = create_app(cfg, allowed_hosts=["127.0.0.1", "localhost"])
+    with TestClient(app, base_url="http://127.0.0.1:8765") as local:
+        assert local.get("/api/walks").status_code == 200
+    with TestClient(app, base_url="http://evil.example:8765") as rebound:
+        assert rebound.get("/api/walks").status_code == 400  # DNS rebinding finds nothing
+        assert rebound.post("/api/save", json={"name": "x", "values": {}}).status_code == 400
+    app.state.studio.queue.close()

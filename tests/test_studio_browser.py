@@ -60,7 +60,7 @@ def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]
 
     root = tmp_path_factory.mktemp("studio-browser")
     cfg = StudioConfig(walks=root / "walks", profiles=root / "profiles", work=root / "work")
-    app = create_app(cfg)
+    app = create_app(cfg, allowed_hosts=["127.0.0.1", "localhost"])  # as `assist studio`
     sock = socket.socket()
     sock.bind(("127.0.0.1", 0))
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))

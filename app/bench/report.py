@@ -270,10 +270,10 @@ COMMANDS = {
     "eval_camvid.json": "assist eval --model config/models/*.onnx --data camvid:../shared/data/camvid:val --json docs/results/eval_camvid.json",
     "eval_heldout.json": "assist eval --model config/models/*.onnx --data walks:DIR... (seed 901, every camera) --json docs/results/eval_heldout.json",
     "bench_feedback_model.json": "assist bench --suite feedback --masks model --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback_model.json",
-    "bench_feedback.json": "assist bench --suite feedback --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback.json",
+    "bench_feedback.json": "assist bench --suite feedback --seeds 8 13 --frames 300 --json docs/results/bench_feedback.json",
     "bench_models.json": "assist bench --models erfpsp-seq ... --sizes 320x240 --backends ort-fp32 --json docs/results/bench_models.json",
     "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
-    "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 450 --json docs/results/feedback_stereo.json",
+    "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 --frames 300 --json docs/results/feedback_stereo.json",
     "watchdog.json": "assist bench --suite watchdog --seconds 120 --reps 3 --json docs/results/watchdog.json",
     "studio.json": "assist bench --suite studio --reps 3 --json docs/results/studio.json",
 }

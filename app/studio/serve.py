@@ -45,7 +45,10 @@ def serve(
     except OSError as exc:
         sock.close()
         raise OSError(exc.errno, f"cannot listen on {host}:{port} ({exc.strerror})") from None
-    app = create_app(StudioConfig(walks=walks, profiles=profiles, work=work, model=model))
+    hosts = ["127.0.0.1", "localhost", "[::1]", "::1", host]
+    app = create_app(
+        StudioConfig(walks=walks, profiles=profiles, work=work, model=model), allowed_hosts=hosts
+    )
     bound = sock.getsockname()[1]
     shown = f"[{host}]" if family == socket.AF_INET6 else host
     print(f"assist studio: open http://{shown}:{bound}/ in a browser (Ctrl+C stops)")

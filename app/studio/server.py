@@ -340,8 +340,10 @@ async def _body(request: Request) -> dict[str, Any]:
     return data
 
 
-def create_app(cfg: StudioConfig) -> Starlette:
-    """The studio's Starlette application over the folders in `cfg`."""
+def create_app(cfg: StudioConfig, allowed_hosts: list[str] | None = None) -> Starlette:
+    """The studio's Starlette application over the folders in `cfg`. With `allowed_hosts`,
+    a request naming any other Host is refused (a web page elsewhere that rebinds its own name
+    to 127.0.0.1 cannot reach the studio)."""
     studio = Studio(cfg)
 
     async def index(request: Request) -> Response:
@@ -490,7 +492,13 @@ def create_app(cfg: StudioConfig) -> Starlette:
         Route("/api/compare", compare),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
     ]
-    app = Starlette(routes=routes, exception_handlers={RequestError: on_bad})
+    middleware = []
+    if allowed_hosts is not None:
+        from starlette.middleware import Middleware
+        from starlette.middleware.trustedhost import TrustedHostMiddleware
+
+        middleware.append(Middleware(TrustedHostMiddleware, allowed_hosts=allowed_hosts))
+    app = Starlette(routes=routes, exception_handlers={RequestError: on_bad}, middleware=middleware)
     app.state.studio = studio
     return app
 
