@@ -70,6 +70,7 @@ from app.viewer import overlay_image
 from assist.ground import Plane
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError, Intrinsics
+from devices.recovery import Backoff
 from devices.walk import CameraInfo, WalkError, WalkWriter
 from feedback.audio import SpeechUnavailable, WavStream, speech
 from feedback.guide import Guide, RoleMasks
@@ -97,7 +98,6 @@ MODEL_STALL_P90_TIMES = 3.0
 MIN_DEPTH_VALID = 0.02  # below this share of valid depth pixels a frame has "no depth"
 MODEL_RELOAD_AFTER = 5  # consecutive model exceptions before the model is reloaded
 STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much longer
-BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 3.0)  # reopen / reload waits, the last one repeating
 DEPTH_PLANE_MAX_AGE_S = 1.0  # depth-only checks use a full frame's ground plane this recent
 READ_STUCK_S = 2.0  # a camera read blocked this long is abandoned and the camera reopened
 OPEN_STUCK_S = 20.0  # likewise a camera (re)open; SDKs take up to a few seconds to open
@@ -332,7 +332,7 @@ class LiveLoop:
 
     def _capture(self, gen: int = 0) -> None:
         cam, self._camera = self._camera, None
-        attempt = 0
+        retry = Backoff()
         t0_ns: int | None = None
         while not self.stop_event.is_set() and gen == self._gen["camera"]:
             if cam is None:
@@ -343,16 +343,15 @@ class LiveLoop:
                     if gen != self._gen["camera"]:  # abandoned while it opened: another took over
                         _close_quietly(cam)
                         return
-                    if attempt:
-                        self.event("info", "camera", f"reopened after {attempt} attempt(s)")
+                    attempts = retry.reset()
+                    if attempts:
+                        self.event("info", "camera", f"reopened after {attempts} attempt(s)")
                         self.counts["camera_reopens"] += 1
-                    attempt = 0
                 except Exception as exc:  # any SDK error: try again later
                     if gen != self._gen["camera"]:
                         return
                     cam = None
-                    wait = BACKOFF_S[min(attempt, len(BACKOFF_S) - 1)]
-                    attempt += 1
+                    wait = retry.failed(time.perf_counter())
                     self._camera_down = f"{type(exc).__name__}: {exc}"
                     self.event("error", "camera", f"cannot open ({exc}); retrying in {wait:.1f} s")
                     self.stop_event.wait(wait)
@@ -377,8 +376,9 @@ class LiveLoop:
                 self._camera_down = f"{type(exc).__name__}: {exc}"
                 self.event("error", "camera", f"read failed ({exc}); reopening")
                 _close_quietly(cam)
-                cam, attempt = None, 1
-                self.stop_event.wait(BACKOFF_S[0])
+                cam = None
+                retry.reset()
+                self.stop_event.wait(retry.failed(time.perf_counter()))
                 continue
             self._skipped_by_camera(cam)
             problem = _frame_problem(frame)
@@ -506,8 +506,7 @@ class LiveLoop:
     def _segment(self, gen: int = 0) -> None:
         segmenter, self._segmenter = self._segmenter, None
         failures = 0
-        reload_at = 0.0
-        reloads = 0
+        reload = Backoff()  # never reset: a model that keeps failing is reloaded ever more rarely
         while gen == self._gen["model"]:
             job = self.seg_q.get(TICK_S)
             if job is None:
@@ -522,22 +521,20 @@ class LiveLoop:
                 job.cap = now
                 self._last_frame_wall = now
             job.seg0 = now
-            if segmenter is None and now >= reload_at:
+            if segmenter is None and reload.due(now):
                 try:
                     with self._watched("model", gen, "load"):
                         segmenter = self.open_segmenter()
                         _warm_up(segmenter)
                     if gen != self._gen["model"]:
                         return  # abandoned while it loaded: a new thread took over
-                    if reloads:
+                    if reload.failures:
                         self.event("info", "model", "reloaded")
                     self._model_down = None
                 except Exception as exc:
                     if gen != self._gen["model"]:
                         return
-                    wait = BACKOFF_S[min(reloads, len(BACKOFF_S) - 1)]
-                    reloads += 1
-                    reload_at = now + wait
+                    wait = reload.failed(now)
                     self._model_down = str(exc)
                     self.event("error", "model", f"cannot load ({exc}); retrying in {wait:.1f} s")
             if segmenter is None:
@@ -564,9 +561,7 @@ class LiveLoop:
                     if failures >= MODEL_RELOAD_AFTER:
                         self.counts["model_reloads"] += 1
                         segmenter, failures = None, 0
-                        wait = BACKOFF_S[min(reloads, len(BACKOFF_S) - 1)]
-                        reloads += 1
-                        reload_at = time.perf_counter() + wait
+                        reload.failed(time.perf_counter())
             job.seg1 = time.perf_counter()
             if job.seg is not None:
                 self._last_seg_wall = job.seg1
@@ -642,7 +637,7 @@ class LiveLoop:
         haptics_down = False
         speaker = SpeechThread(renderer) if p.modalities.speech else None
         self._live = live
-        audio_attempt, audio_retry_at, audio_down = 0, 0.0, False
+        audio_retry, audio_down = Backoff(), False
         last_index = -1
         last_good_wall: float | None = None
         last_plane: tuple[Plane | None, float] | None = None  # the last good scene's, when
@@ -802,8 +797,9 @@ class LiveLoop:
                     c = sched.alert(self._session_now(), last_index, "lost", "audio lost")
                     self._render(renderer, c, c.t_s, cues_file)
                     live.close()
-                    audio_attempt, audio_retry_at = 0, now + BACKOFF_S[0]
-                elif live is not None and audio_down and now >= audio_retry_at:
+                    audio_retry.reset()
+                    audio_retry.failed(now)
+                elif live is not None and audio_down and audio_retry.due(now):
                     try:
                         live.open()
                         audio_down = False
@@ -811,10 +807,8 @@ class LiveLoop:
                         c = sched.alert(self._session_now(), last_index, "info", "audio back")
                         self._render(renderer, c, c.t_s, cues_file)
                     except Exception as exc:
-                        audio_attempt += 1
-                        wait = BACKOFF_S[min(audio_attempt, len(BACKOFF_S) - 1)]
-                        audio_retry_at = now + wait
-                        if audio_attempt <= 3:
+                        audio_retry.failed(now)
+                        if audio_retry.failures <= 4:
                             self.event("error", "audio", f"reopen failed ({exc})")
         finally:
             bar.close()

@@ -22,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import IO, Any, Protocol
 
+from devices.recovery import BACKOFF_S, Backoff
 from feedback.scheduler import Cue
 
 
@@ -122,7 +123,7 @@ class TimedSink:
         device: Sink,
         now_s: Callable[[], float],
         reopen: Callable[[], Sink] | None = None,
-        backoff_s: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0),
+        backoff_s: tuple[float, ...] = BACKOFF_S,
     ) -> None:
         self.device = device
         self.now_s = now_s
@@ -134,8 +135,7 @@ class TimedSink:
         self.reopened = 0
         self.reopen_errors: list[str] = []  # the first few failed attempts, for the log
         self.reopen_failures = 0
-        self._attempt = 0
-        self._retry_at = 0.0
+        self._retry = Backoff(backoff_s)
         self._heap: list[tuple[float, int, Pulse]] = []
         self._seq = 0
         self._wake = threading.Condition()
@@ -165,11 +165,11 @@ class TimedSink:
                     retry = self.error is not None and self.reopen is not None
                     if self._stop_at is not None and (due is None or due > self._stop_at):
                         return
-                    if retry and now >= self._retry_at:
+                    if retry and self._retry.due(now):
                         break
                     wake = min(
                         due if due is not None else float("inf"),
-                        self._retry_at if retry else float("inf"),
+                        self._retry.retry_at if retry else float("inf"),
                     )
                     self._wake.wait(None if wake == float("inf") else max(0.001, wake - now))
             if self.error is not None:
@@ -183,8 +183,8 @@ class TimedSink:
             except Exception as exc:  # unplugged, port closed: the caller announces it
                 self.error = f"{type(exc).__name__}: {exc}"
                 self.lost += 1
-                self._attempt = 0
-                self._retry_at = self.now_s() + self.backoff_s[0]
+                self._retry.reset()
+                self._retry.failed(self.now_s())
                 _close_quietly(self.device)
 
     def _try_reopen(self) -> None:
@@ -195,9 +195,7 @@ class TimedSink:
             self.reopen_failures += 1
             if len(self.reopen_errors) < 3:
                 self.reopen_errors.append(f"{type(exc).__name__}: {exc}")
-            self._attempt += 1
-            wait = self.backoff_s[min(self._attempt, len(self.backoff_s) - 1)]
-            self._retry_at = self.now_s() + wait
+            self._retry.failed(self.now_s())
             return
         with self._wake:
             self.device, self.error = device, None
