@@ -67,6 +67,7 @@ from tqdm import tqdm
 
 from app.bench.stats import percentiles
 from app.viewer import overlay_image
+from app.watchdog import Watchdog, WatchdogLimits
 from assist.ground import Plane
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError, Intrinsics
@@ -86,18 +87,9 @@ log = logging.getLogger("assist.run")
 
 T = TypeVar("T")
 TICK_S = 0.05  # the feedback thread wakes at least this often
-STALL_S = 0.3  # no usable scene for this long = perception lost (camera, depth, model errors)
-# While the camera delivers and the model is only slow (in a call, no error), "vision stopped"
-# waits for the model's own limit: 3 x the p90 of its recent calls, at least 1.0 s (longer than
-# the slowest calls the default model made on a busy 2-core machine, 400-800 ms, so those never
-# raise a false stop) and at most 1.3 s (a hung model is announced within 1.5 s, with the 50 ms
-# watchdog tick and the cue's rendering). Depth-only checks go on meanwhile.
-MODEL_STALL_FLOOR_S = 1.0
-MODEL_STALL_CEILING_S = 1.3
-MODEL_STALL_P90_TIMES = 3.0
+STALL_S = WatchdogLimits().stall_s  # no usable scene for this long = perception lost (app.watchdog)
 MIN_DEPTH_VALID = 0.02  # below this share of valid depth pixels a frame has "no depth"
 MODEL_RELOAD_AFTER = 5  # consecutive model exceptions before the model is reloaded
-STARTUP_GRACE_S = 2.0  # before the first frame, the watchdog waits this much longer
 DEPTH_PLANE_MAX_AGE_S = 1.0  # depth-only checks use a full frame's ground plane this recent
 READ_STUCK_S = 2.0  # a camera read blocked this long is abandoned and the camera reopened
 OPEN_STUCK_S = 20.0  # likewise a camera (re)open; SDKs take up to a few seconds to open
@@ -251,13 +243,11 @@ class LiveLoop:
         self._events: Any = None  # the events.jsonl file
         self._lock = threading.Lock()
         self._t_start = time.perf_counter()
-        self._last_frame_wall: float | None = None  # capture delivered a frame
-        self._camera_down: str | None = None
-        self._model_down: str | None = None
+        self.watch = Watchdog(
+            fast=self.o.fast
+        )  # when the camera and model last delivered, why down
         self._cap_of: dict[int, float] = {}  # frame index -> capture stamp (recent frames)
         self._tick_cues: set[int] = set()  # cues the watchdog made, with no frame of their own
-        self._last_seg_wall: float | None = None
-        self._frame_why: str | None = None  # why the latest frame gave no scene, if known
         self._live: LiveOutput | None = None
         self.audio_latency_ms: float | None = None
         self.duration_s = 0.0
@@ -271,7 +261,6 @@ class LiveLoop:
         self._calls: dict[str, tuple[int, float, str, Camera | None] | None] = dict.fromkeys(
             self._gen
         )
-        self._model_s: collections.deque[float] = collections.deque(maxlen=32)  # recent calls
         self._abandon_held: set[str] = set()  # stages at MAX_ABANDONED blocked calls (logged)
         self._resumed_at: dict[str, float] = {}  # when a held stage's recovery went on
         self._segmenter: SegmenterLike | None = None
@@ -352,7 +341,7 @@ class LiveLoop:
                         return
                     cam = None
                     wait = retry.failed(time.perf_counter())
-                    self._camera_down = f"{type(exc).__name__}: {exc}"
+                    self.watch.camera_down = f"{type(exc).__name__}: {exc}"
                     self.event("error", "camera", f"cannot open ({exc}); retrying in {wait:.1f} s")
                     self.stop_event.wait(wait)
                     continue
@@ -373,7 +362,7 @@ class LiveLoop:
                 if gen != self._gen["camera"]:
                     return
                 self.counts["camera_errors"] += 1
-                self._camera_down = f"{type(exc).__name__}: {exc}"
+                self.watch.camera_down = f"{type(exc).__name__}: {exc}"
                 self.event("error", "camera", f"read failed ({exc}); reopening")
                 _close_quietly(cam)
                 cam = None
@@ -386,7 +375,7 @@ class LiveLoop:
                 self.counts["corrupt_frames"] += 1
                 self.event("warning", "camera", f"corrupt frame {frame.index} skipped ({problem})")
                 continue
-            self._camera_down = None
+            self.watch.camera_down = None
             self.counts["captured"] += 1
             now = time.perf_counter()
             if self.o.fast:
@@ -395,7 +384,7 @@ class LiveLoop:
                 if not self.seg_q.put_wait(job, self.stop_event):
                     break
             else:
-                self._last_frame_wall = now
+                self.watch.last_frame = now
                 job = Job(frame, t_s=now - self._t_start, cap=now)
                 self.seg_q.put(job)
                 self.depth_q.put(job)  # its depth is checked at once, whatever the model's pace
@@ -441,17 +430,19 @@ class LiveLoop:
         since = max(since, self._resumed_at.get(stage, 0.0))
         if gen != self._gen[stage] or now - since < limit:
             return
-        if call == "segment()" and now - since < 10.0 * statistics.median(self._model_s or [0.0]):
+        if call == "segment()" and now - since < 10.0 * statistics.median(
+            self.watch.model_s or [0.0]
+        ):
             return  # a slow model, not a stuck one
         if not self._may_abandon(stage, now):
             return
         self._gen[stage] += 1
         self._calls[stage] = None
         if stage == "camera":
-            self._camera_down = self._abandon(stage, call, now - since, "reopening")
+            self.watch.camera_down = self._abandon(stage, call, now - since, "reopening")
             threading.Thread(target=_close_quietly, args=(cam,), daemon=True).start()
         else:
-            self._model_down = self._abandon(stage, call, now - since, "reloading")
+            self.watch.model_down = self._abandon(stage, call, now - since, "reloading")
         self._start(stage)
 
     def _may_abandon(self, source: str, now: float) -> bool:
@@ -519,7 +510,7 @@ class LiveLoop:
             now = time.perf_counter()
             if job.cap is None:  # --fast replay: captured when the model takes it
                 job.cap = now
-                self._last_frame_wall = now
+                self.watch.last_frame = now
             job.seg0 = now
             if segmenter is None and reload.due(now):
                 try:
@@ -530,15 +521,15 @@ class LiveLoop:
                         return  # abandoned while it loaded: a new thread took over
                     if reload.failures:
                         self.event("info", "model", "reloaded")
-                    self._model_down = None
+                    self.watch.model_down = None
                 except Exception as exc:
                     if gen != self._gen["model"]:
                         return
                     wait = reload.failed(now)
-                    self._model_down = str(exc)
+                    self.watch.model_down = str(exc)
                     self.event("error", "model", f"cannot load ({exc}); retrying in {wait:.1f} s")
             if segmenter is None:
-                job.error = f"model unavailable: {self._model_down}"
+                job.error = f"model unavailable: {self.watch.model_down}"
             else:
                 try:
                     t0 = time.perf_counter()
@@ -546,16 +537,16 @@ class LiveLoop:
                         job.seg = segmenter.segment(job.frame)
                     if gen != self._gen["model"]:
                         return  # abandoned while it ran: a new thread with a new model took over
-                    self._model_s.append(time.perf_counter() - t0)
+                    self.watch.model_s.append(time.perf_counter() - t0)
                     failures = 0
-                    self._model_down = None
+                    self.watch.model_down = None
                 except Exception as exc:  # never let one frame take the loop down
                     if gen != self._gen["model"]:
                         return
                     failures += 1
                     self.counts["model_errors"] += 1
                     job.error = f"{type(exc).__name__}: {exc}"
-                    self._model_down = job.error
+                    self.watch.model_down = job.error
                     if failures <= 3 or failures % 50 == 0:
                         self.event("error", "model", f"frame {job.frame.index}: {job.error}")
                     if failures >= MODEL_RELOAD_AFTER:
@@ -564,7 +555,7 @@ class LiveLoop:
                         reload.failed(time.perf_counter())
             job.seg1 = time.perf_counter()
             if job.seg is not None:
-                self._last_seg_wall = job.seg1
+                self.watch.last_seg = job.seg1
             if self.o.fast:
                 if not self.fb_q.put_wait(job, self.stop_event):
                     break
@@ -691,7 +682,7 @@ class LiveLoop:
                                     guide.distrust = None
                         plan1 = time.perf_counter()
                         good = scene is not None and scene.ok
-                        self._frame_why = why or None
+                        self.watch.frame_why = why or None
                         new = guide.schedule(t, f.index, scene, why or LOST)
                         if good:
                             last_good_wall, last_good_t = now, t
@@ -736,22 +727,26 @@ class LiveLoop:
                 # the watchdog: nothing usable for STALL_S says so, naming the cause
                 self._unstick("camera", now)
                 self._unstick("model", now)
-                stalled_since = last_good_wall if last_good_wall is not None else self._t_start
-                if last_good_wall is None and last_index < 0:
-                    stalled_since += STARTUP_GRACE_S  # the first frame may take a moment
-                elif self._last_frame_wall is not None and self._camera_stale(now):
-                    # no frame for STALL_S: a scene the model finishes meanwhile is of an old
-                    # frame, and must not put off saying that the camera stopped
-                    stalled_since = min(stalled_since, self._last_frame_wall)
+                model = self._calls["model"]
+                stalled_since = self.watch.stalled_since(
+                    now, last_good_wall, self._t_start, last_index >= 0, model is not None
+                )
                 waiting = len(self.fb_q) > 0  # a result just came: plan it before judging
-                if now - stalled_since >= self._stall_limit_s(now) and not new and not waiting:
+                limit = self.watch.limit_s(now, model[2] if model is not None else None)
+                if now - stalled_since >= limit and not new and not waiting:
                     t_tick = (
                         now - self._t_start
                         if not o.fast
                         else max(self._t_session, last_good_t + (now - stalled_since))
                     )
                     self._t_session = t_tick if o.fast else self._t_session
-                    lost = sched.update(t_tick, last_index, None, self._why_lost(now), stalled=True)
+                    lost = sched.update(
+                        t_tick,
+                        last_index,
+                        None,
+                        self.watch.why(now, model is not None),
+                        stalled=True,
+                    )
                     for c in lost:
                         self._tick_cues.add(id(c))  # a cue with no frame of its own
                         self.lost_delays.append(
@@ -844,43 +839,6 @@ class LiveLoop:
             if p.modalities.haptics:
                 (o.out / "haptics.jsonl").write_text(haptics.to_jsonl())
             self.duration_s = self._t_session
-
-    def _model_stall_s(self) -> float:
-        """How long the model may take before `vision stopped`, from its recent calls."""
-        recent = sorted(self._model_s)
-        p90 = recent[int(0.9 * (len(recent) - 1))] if recent else 0.0
-        return min(MODEL_STALL_CEILING_S, max(MODEL_STALL_FLOOR_S, MODEL_STALL_P90_TIMES * p90))
-
-    def _camera_stale(self, now: float) -> bool:
-        """No frame from the camera for STALL_S. In --fast replay frames wait for the model
-        (read ahead losslessly), so while a model call runs the camera is not the cause."""
-        if self.o.fast and self._calls["model"] is not None:
-            return False
-        return self._last_frame_wall is None or now - self._last_frame_wall >= STALL_S
-
-    def _stall_limit_s(self, now: float) -> float:
-        """Seconds without a usable scene before the watchdog says `lost`: STALL_S, or the
-        model's own limit while the camera delivers and the model is only slow (in a call,
-        with no error)."""
-        running = self._calls["model"]
-        slow_model = (
-            running is not None
-            and running[2] == "segment()"
-            and self._model_down is None
-            and self._camera_down is None
-            and not self._camera_stale(now)
-        )
-        return self._model_stall_s() if slow_model else STALL_S
-
-    def _why_lost(self, now: float) -> str:
-        """What a watchdog `lost` cue says: the camera, the model, else perception at large."""
-        if self._camera_down is not None or self._camera_stale(now):
-            return "camera lost, stop and wait"
-        if self._model_down is not None or (
-            self._last_seg_wall is None or now - self._last_seg_wall >= STALL_S
-        ):
-            return "vision stopped, stop and wait"
-        return self._frame_why or LOST
 
     def _depth_check(
         self,
