@@ -140,6 +140,12 @@ class Backend:
     sdk: str | None = None
     # A backend that serves the same camera without the SDK (the ZED as a UVC stereo camera).
     fallback: str | None = None
+    # The camera profile (config/cameras) of the device, when none is named.
+    profile: str = "d435"
+    # The keyword options the backend class takes of those the commands offer (replay's walk,
+    # the pacing, the synthetic seed and length, a UVC device, a stereo calibration, a serial
+    # number, a recording to play back, a camera profile).
+    takes: tuple[str, ...] = ("serial", "playback", "profile")
 
     def load(self) -> type[Camera]:
         module = importlib.import_module(self.module)
@@ -147,11 +153,21 @@ class Backend:
         return cam
 
 
+SIDE_BY_SIDE = ("device", "calibration", "serial", "profile", "realtime")
+
 #: The one registry: CLI name -> backend.
 REGISTRY: dict[str, Backend] = {
-    "replay": Backend("devices.replay", "ReplayCamera", "a recorded walk folder or .mcap file"),
+    "replay": Backend(
+        "devices.replay",
+        "ReplayCamera",
+        "a recorded walk folder or .mcap file",
+        takes=("walk", "realtime", "loop"),
+    ),
     "synthetic": Backend(
-        "devices.synthetic.camera", "SyntheticCamera", "procedural street walks with ground truth"
+        "devices.synthetic.camera",
+        "SyntheticCamera",
+        "procedural street walks with ground truth",
+        takes=("profile", "seed", "frames", "realtime"),
     ),
     "zedmini": Backend(
         "devices.zed",
@@ -159,6 +175,7 @@ REGISTRY: dict[str, Backend] = {
         "Stereolabs ZED Mini, live or --playback FILE.svo/.svo2",
         sdk="pyzed.sl",
         fallback="zedmini-uvc",
+        profile="zedmini",
     ),
     "zed": Backend(
         "devices.zed",
@@ -166,32 +183,42 @@ REGISTRY: dict[str, Backend] = {
         "ZED-based pRGB-D sensor (profile prgbd)",
         sdk="pyzed.sl",
         fallback="zed-uvc",
+        profile="prgbd",
     ),
     "zedmini-uvc": Backend(
         "devices.sbs",
         "ZedUvcCamera",
         "ZED Mini without the SDK: UVC stereo + factory calibration, depth on the CPU",
+        profile="zedmini",
+        takes=SIDE_BY_SIDE,
     ),
     "zed-uvc": Backend(
         "devices.sbs",
         "ZedUvcPrgbdCamera",
         "ZED (pRGB-D sensor) without the SDK: UVC stereo, depth on the CPU",
+        profile="prgbd",
+        takes=SIDE_BY_SIDE,
     ),
     "stereo-uvc": Backend(
         "devices.sbs",
         "SideBySideCamera",
         "any side-by-side USB stereo camera or video + --calibration (assist calibrate)",
+        profile="zedmini",
+        takes=SIDE_BY_SIDE,
     ),
     "glasses": Backend(
         "devices.uvc",
         "GlassesCamera",
         "smart glasses: UVC colour via OpenCV, depth paired or RGB-only",
+        profile="glasses",
+        takes=("device", "profile"),
     ),
     "oakd": Backend(
         "devices.oak",
         "OakCamera",
         "Luxonis OAK-D (depthai 3), live or --playback FOLDER",
         sdk="depthai",
+        profile="oakd",
     ),
     "d435": Backend(
         "devices.realsense",

@@ -26,43 +26,31 @@ def side_by_side(camera: str) -> bool:
 
 
 def camera_options(args: argparse.Namespace, camera_profile: str | None) -> dict[str, object]:
-    """The backend options `assist record` and `assist run` share, from their arguments."""
-    options: dict[str, object]
-    if args.camera == "replay":
-        if not args.walk:
-            raise CameraError("--camera replay needs --walk DIR (a walk folder or .mcap)")
-        options = {"walk": args.walk, "realtime": not args.fast}
-        if getattr(args, "loop", False):
-            options["loop"] = True
-    elif args.camera == "synthetic":
-        options = {
-            "profile": camera_profile or "d435",
-            "seed": args.seed,
-            "frames": args.frames,
-            "realtime": not args.fast,
-        }
-    elif args.camera == "glasses":
-        options = {"device": args.device, "profile": camera_profile}
-    elif side_by_side(args.camera):
-        options = {
-            "device": args.device,
-            "calibration": args.calibration,
-            "serial": args.serial,
-            "profile": camera_profile,
-            "realtime": not args.fast,
-        }
-    else:
-        options = {"serial": args.serial, "playback": args.playback, "profile": camera_profile}
-    return {k: v for k, v in options.items() if v is not None}
+    """The options `assist record` and `assist run` give the backend: of the values their
+    arguments hold, those the backend declares it takes (`Backend.takes`)."""
+    from devices.camera import backend
+
+    entry = backend(args.camera)
+    if "walk" in entry.takes and not args.walk:
+        raise CameraError(f"--camera {args.camera} needs --walk DIR (a walk folder or .mcap)")
+    offered: dict[str, object] = {
+        "walk": args.walk,
+        "realtime": not args.fast,
+        "loop": True if getattr(args, "loop", False) else None,
+        # a synthetic camera has no device to ask: it renders its declared profile
+        "profile": camera_profile or (entry.profile if args.camera == "synthetic" else None),
+        "seed": args.seed,
+        "frames": args.frames,
+        "device": args.device,
+        "calibration": getattr(args, "calibration", None),
+        "serial": getattr(args, "serial", None),
+        "playback": getattr(args, "playback", None),
+    }
+    return {k: v for k, v in offered.items() if k in entry.takes and v is not None}
 
 
 def default_camera_profile(camera: str) -> str:
-    return {
-        "zedmini": "zedmini",
-        "zedmini-uvc": "zedmini",
-        "stereo-uvc": "zedmini",
-        "zed": "prgbd",
-        "zed-uvc": "prgbd",
-        "glasses": "glasses",
-        "oakd": "oakd",
-    }.get(camera, "d435")
+    """The camera profile of a backend's device when none is named (`Backend.profile`)."""
+    from devices.camera import backend
+
+    return backend(camera).profile
