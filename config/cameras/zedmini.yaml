@@ -56,3 +56,9 @@ imaging:
   # Colour saturation factor of the camera's processing.
   saturation: 1.0
 source: "ERF-PSPNet paper Table 1 (FOV 87.3x56.5 deg, 640x360, 0.2 to 12 m, baseline 63 mm)."
+# How the CPU backend (zedmini-uvc) matches the pair: a wider smoothing window than the default
+# (7) suits this camera's short baseline at range (`assist bench --suite stereo`; the figures
+# with both windows are in docs/cameras.md). On prgbd it gave more false warnings, so it is
+# this profile's alone.
+stereo:
+  smooth_px: 15
