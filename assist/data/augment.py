@@ -32,6 +32,13 @@ class AugmentConfig:
     hue: bool = spec(default=True)
     # Sharpness by U[0.9, 1.1].
     sharpness: bool = spec(default=True)
+    # Exposure, half the time: a gain of 2^U[-1, 1.5] EV with the highlights clipped (dark and
+    # washed-out frames, as a camera facing the sun gives).
+    exposure: bool = spec(default=False)
+    # Blur, a third of the time: Gaussian of sigma U[0.5, 2] px (defocus, motion).
+    blur: bool = spec(default=False)
+    # Sensor noise, half the time: Gaussian of sigma U[2, 12] grey levels of 255.
+    noise: bool = spec(default=False)
 
 
 def _sharpness(img: np.ndarray, factor: float) -> np.ndarray:
@@ -130,7 +137,8 @@ def per_channels(fn: Callable[[np.ndarray], np.ndarray], arr: np.ndarray) -> np.
 
 
 def _texture(rgb: np.ndarray, cfg: AugmentConfig, rng: np.random.Generator) -> np.ndarray:
-    """Brightness, contrast, saturation, hue and sharpness, as configured."""
+    """Brightness, contrast, saturation, hue and sharpness, then exposure, blur and sensor
+    noise (in a camera's order), as configured."""
     img = np.ascontiguousarray(rgb).astype(np.float32) / 255.0
     if cfg.color:
         img = img * rng.uniform(0.8, 1.2)  # brightness
@@ -144,5 +152,12 @@ def _texture(rgb: np.ndarray, cfg: AugmentConfig, rng: np.random.Generator) -> n
         img = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
     if cfg.sharpness:
         img = _sharpness(img, float(rng.uniform(0.9, 1.1)))
+    if cfg.exposure and rng.random() < 0.5:
+        img = np.clip(img, 0, 1) * np.float32(2.0 ** rng.uniform(-1.0, 1.5))
+    if cfg.blur and rng.random() < 1 / 3:
+        img = cv2.GaussianBlur(np.clip(img, 0, 1), (0, 0), float(rng.uniform(0.5, 2.0)))
+    if cfg.noise and rng.random() < 0.5:
+        sigma = float(rng.uniform(2.0, 12.0)) / 255.0
+        img = img + rng.normal(0.0, sigma, img.shape).astype(np.float32)
     out: np.ndarray = (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
     return out
