@@ -100,6 +100,13 @@ def _until(what: Callable[[], Any], timeout_s: float = 90.0, why: str = "") -> A
     raise AssertionError(f"timed out waiting for {why or what}")
 
 
+def _shown(driver: WebDriver, element_id: str, timeout_s: float) -> WebElement:
+    """The element once it is displayed."""
+    el = driver.find_element(By.ID, element_id)
+    _until(el.is_displayed, timeout_s, element_id)
+    return el
+
+
 class Shots:
     def __init__(self, driver: WebDriver, folder: Path) -> None:
         self.driver, self.folder, self.n = driver, folder, 0
@@ -213,14 +220,7 @@ def test_a_trainer_fits_a_profile_in_the_page(
     # An invalid value is refused with the schema's message, before anything runs.
     warn = _field(browser, "A", "warn_m")
     _set(warn, "50")
-    err = _until(
-        lambda: (
-            browser.find_element(By.ID, "A-form-error").is_displayed()
-            and browser.find_element(By.ID, "A-form-error")
-        ),
-        10,
-        "the form error",
-    )
+    err = _shown(browser, "A-form-error", 10)
     assert "'warn_m' = 50.0 m is out of range; allowed 0.5 to 15.0 m" in err.text
     assert warn.get_attribute("aria-invalid") == "true"
     assert not browser.find_element(By.ID, "A-render").is_enabled()
@@ -255,14 +255,7 @@ def test_a_trainer_fits_a_profile_in_the_page(
     shot("playing-A")
     browser.find_element(By.ID, "A-play").click()  # pause
     # Compare A/B: the diff figures as a table and a plot.
-    table = _until(
-        lambda: (
-            browser.find_element(By.ID, "compare-table").is_displayed()
-            and browser.find_element(By.ID, "compare-table")
-        ),
-        20,
-        "the comparison",
-    )
+    table = _shown(browser, "compare-table", 20)
     assert "min warning lead (m)" in table.text and "cues_per_minute" in table.text
     assert browser.find_element(By.ID, "compare-plot").find_elements(By.TAG_NAME, "rect")
     browser.execute_script("document.getElementById('compare').scrollIntoView()")
