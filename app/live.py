@@ -243,9 +243,8 @@ class LiveLoop:
         self._events: Any = None  # the events.jsonl file
         self._lock = threading.Lock()
         self._t_start = time.perf_counter()
-        self.watch = Watchdog(
-            fast=self.o.fast
-        )  # when the camera and model last delivered, why down
+        # when the camera and the model last delivered, and why either is down
+        self.watch = Watchdog(fast=self.o.fast)
         self._cap_of: dict[int, float] = {}  # frame index -> capture stamp (recent frames)
         self._tick_cues: set[int] = set()  # cues the watchdog made, with no frame of their own
         self._live: LiveOutput | None = None
