@@ -48,6 +48,7 @@ FLAGS = (
     "--disable-component-update",
     "--disable-sync",
     "--autoplay-policy=no-user-gesture-required",
+    "--disable-dev-shm-usage",  # containers give /dev/shm little room
     "--window-size=1400,1600",
 )
 
