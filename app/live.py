@@ -66,6 +66,7 @@ import numpy as np
 from tqdm import tqdm
 
 from app.bench.stats import percentiles
+from app.reopen import Reopener
 from app.viewer import overlay_image
 from app.watchdog import Watchdog, WatchdogLimits
 from assist.ground import Plane
@@ -627,7 +628,7 @@ class LiveLoop:
         haptics_down = False
         speaker = SpeechThread(renderer) if p.modalities.speech else None
         self._live = live
-        audio_retry, audio_down = Backoff(), False
+        audio = Reopener("audio", self.event)
         last_index = -1
         last_good_wall: float | None = None
         last_plane: tuple[Plane | None, float] | None = None  # the last good scene's, when
@@ -783,27 +784,15 @@ class LiveLoop:
                     self._render(renderer, c, c.t_s, cues_file)
                     if not haptics_down:
                         renderer.p = p  # the profile's own modalities again
-                # the audio device
-                if live is not None and not audio_down and not live.healthy():
-                    audio_down = True
-                    self.event("error", "audio", str(live.error))
-                    self.counts["audio_lost"] += 1
-                    c = sched.alert(self._session_now(), last_index, "lost", "audio lost")
+                # the audio device: lost and back are said, and it is reopened meanwhile
+                said = audio.check(live, now) if live is not None else None
+                if said is not None:
+                    c = sched.alert(self._session_now(), last_index, *said)
                     self._render(renderer, c, c.t_s, cues_file)
-                    live.close()
-                    audio_retry.reset()
-                    audio_retry.failed(now)
-                elif live is not None and audio_down and audio_retry.due(now):
-                    try:
-                        live.open()
-                        audio_down = False
-                        self.event("info", "audio", "audio device back")
-                        c = sched.alert(self._session_now(), last_index, "info", "audio back")
-                        self._render(renderer, c, c.t_s, cues_file)
-                    except Exception as exc:
-                        audio_retry.failed(now)
-                        if audio_retry.failures <= 4:
-                            self.event("error", "audio", f"reopen failed ({exc})")
+                    if said[0] == "lost":
+                        self.counts["audio_lost"] += 1
+                        assert live is not None
+                        live.close()
         finally:
             bar.close()
             self.stop_event.set()
