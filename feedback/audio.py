@@ -110,13 +110,18 @@ def _speech_cached(text: str, rate_wpm: int, voice: str) -> np.ndarray:
             engine.setProperty("rate", rate_wpm)
             with contextlib.suppress(Exception):
                 engine.setProperty("voice", voice)
-            with contextlib.redirect_stdout(io.StringIO()):  # pyttsx3 prints "Audio saved to ..."
-                engine.save_to_file(text, path)
-                engine.runAndWait()
-            data, sr = read_wav(path)
+            for _ in range(2):  # espeak-ng once wrote an empty file on a loaded machine: retry
+                with contextlib.redirect_stdout(io.StringIO()):  # pyttsx3 prints "Audio saved"
+                    engine.save_to_file(text, path)
+                    engine.runAndWait()
+                data, sr = read_wav(path)
+                if data.size and sr > 0:
+                    break
         except (RuntimeError, OSError, EOFError, wave.Error) as exc:
             hint = f"; {ESPEAK_NG.hint()}" if source == "missing" else ""
             raise SpeechUnavailable(f"speech synthesis failed ({exc}){hint}") from None
+    if not data.size or sr <= 0:  # said as speech being unavailable, never a crash mid-walk
+        raise SpeechUnavailable(f"speech synthesis gave no sound for '{text}'")
     if data.ndim > 1:
         data = data.mean(axis=1)
     n = int(len(data) * RATE / sr)

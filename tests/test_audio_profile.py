@@ -28,6 +28,32 @@ def test_spatialisation_puts_right_sounds_right() -> None:
     assert np.allclose(centre[:, 0], centre[:, 1])
 
 
+def test_an_engine_that_writes_no_sound_is_speech_unavailable_not_a_crash(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """espeak-ng once wrote an empty WAV on a loaded machine and `assist run` died in np.interp;
+    an empty result is tried again, then said as speech being unavailable."""
+    import feedback.audio as audio
+    from devices.native import ESPEAK_NG, ensure
+
+    if ensure(ESPEAK_NG) == "missing":
+        pytest.skip(f"no espeak-ng library here ({ESPEAK_NG.hint()})")
+    pytest.importorskip("pyttsx3", reason="the audio extra is not installed")
+    calls = []
+
+    def empty(path: str) -> tuple[np.ndarray, int]:
+        calls.append(path)
+        return np.zeros(0, np.float32), 22050
+
+    monkeypatch.setattr(audio, "read_wav", empty)
+    with pytest.raises(audio.SpeechUnavailable, match="gave no sound"):
+        audio.speech("an empty engine, once", 170, "en")
+    assert len(calls) == 2  # tried again first
+    m = Mixer()
+    assert m.add_speech(0.0, "an empty engine, twice", 170, "en") == 0.0  # the mix goes on
+    assert any("gave no sound" in n for n in m.notices)
+
+
 def test_earcons_differ_and_the_mix_never_clips() -> None:
     up, down, drop = earcon("curb", 1.0), earcon("curb", -1.0), earcon("dropoff")
     assert not np.allclose(up, down) and len(drop) == int(0.35 * RATE)
