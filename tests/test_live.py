@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 
 from app.cli import SAMPLE_WALK, main
-from app.live import RGB_ONLY_NOTICE, DropQueue, LiveLoop, RunOptions
+from app.live import RGB_ONLY_NOTICE, DropQueue, LiveConfig, LiveLoop, RunOptions
+from app.live.guidance import Stamps
 from devices.camera import Camera, CameraError
 from devices.frame import Frame, FrameError
 from devices.labels import load_label_set
@@ -139,6 +140,7 @@ def run_with_faults(
     haptics: Any = None,
     haptics_reopen: Any = None,
     repeat_input: Any = None,
+    config: LiveConfig | None = None,
     **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), **faults}
@@ -155,6 +157,7 @@ def run_with_faults(
         haptics=haptics,
         haptics_reopen=haptics_reopen,
         repeat_input=repeat_input,
+        config=config or LiveConfig(),
     )
     loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
     # a loop that never recovers would wait for its frames for good: end it, let asserts fail
@@ -166,7 +169,7 @@ def run_with_faults(
     finally:
         deadline.cancel()
     # session time is wall time since the loop started: put fault times on that clock
-    shift = shared["t0"] - loop._t_start
+    shift = shared["t0"] - loop.t_start
     cues = [json.loads(line) for line in (opts.out / "cues.jsonl").read_text().splitlines()]
     for c in cues:
         c["fault_s"] = c["t_s"] - shift
@@ -475,40 +478,31 @@ def test_a_model_call_that_never_returns_is_abandoned_and_the_model_reloaded(
     assert "abandoning it, reloading" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
-def test_a_camera_open_that_never_returns_is_abandoned_too(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import app.live
-
-    monkeypatch.setattr(app.live, "OPEN_STUCK_S", 1.0)  # 20 s in use: SDKs open slowly
-    # unplugged at 1 s; the first reopen hangs; the next one works
-    summary, cues, shared = run_hung(tmp_path, 4.0, disconnect=(1.0, 1.1), open_hang=1.0)
+def test_a_camera_open_that_never_returns_is_abandoned_too(tmp_path: Path) -> None:
+    # unplugged at 1 s; the first reopen hangs; the next one works (20 s in use: SDKs open
+    # slowly)
+    config = LiveConfig(open_stuck_s=1.0)
+    summary, cues, shared = run_hung(
+        tmp_path, 4.0, disconnect=(1.0, 1.1), open_hang=1.0, config=config
+    )
     assert _lost_then_back(cues, "camera") < 1.0 + 1.5
     assert summary["faults"]["camera_stuck"] == 1 and shared["opens"] == 3
     assert "open() blocked for" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
-def test_a_model_load_that_never_returns_is_abandoned_too(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import app.live
-
-    monkeypatch.setattr(app.live, "MODEL_STUCK_S", 1.0)
-    monkeypatch.setattr(app.live, "LOAD_STUCK_S", 1.0)  # 20 s in use
+def test_a_model_load_that_never_returns_is_abandoned_too(tmp_path: Path) -> None:
     # the model hangs at 1 s, and so does its first reload; the second one works
-    summary, cues, shared = run_hung(tmp_path, 4.5, model_hang=1.0, load_hang=True)
+    config = LiveConfig(model_stuck_s=1.0, load_stuck_s=1.0)  # 20 s for a load in use
+    summary, cues, shared = run_hung(tmp_path, 4.5, model_hang=1.0, load_hang=True, config=config)
     assert _lost_then_back(cues, "vision") < 2.0 + 1.5
     assert summary["faults"]["model_stuck"] == 2 and shared["loads"] == 3
     events = (tmp_path / "run" / "events.jsonl").read_text()
     assert "segment() blocked for" in events and "load blocked for" in events
 
 
-def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import app.live
-
-    monkeypatch.setattr(app.live, "READ_STUCK_S", 0.2)
+def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(tmp_path: Path) -> None:
+    config = LiveConfig(read_stuck_s=0.2)
+    most = config.max_abandoned
     release = threading.Event()
     seen: list[int] = []
 
@@ -520,28 +514,30 @@ def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(
     for t in timers:
         t.start()
     try:
-        summary, cues, shared = run_hung(tmp_path, 4.0, hang=0.5, hang_all=True, release=release)
+        summary, cues, shared = run_hung(
+            tmp_path, 4.0, hang=0.5, hang_all=True, release=release, config=config
+        )
     finally:
         for t in timers:
             t.cancel()
     # 1.8 s at 0.2 s each would have been 9 abandoned reads: it held off after 3
-    assert summary["faults"]["camera_stuck"] == app.live.MAX_ABANDONED
-    assert shared["opens"] == app.live.MAX_ABANDONED + 1
-    assert seen and seen[0] <= app.live.MAX_ABANDONED + 1
+    assert summary["faults"]["camera_stuck"] == most
+    assert shared["opens"] == most + 1
+    assert seen and seen[0] <= most + 1
     assert _lost_then_back(cues, "camera", at=0.5) >= 1.9  # back when the held read returned
     assert "no more recovery attempts" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
-def test_capture_stamps_stay_bounded_when_depth_checks_outrun_the_model(tmp_path: Path) -> None:
+def test_capture_stamps_stay_bounded_when_depth_checks_outrun_the_model() -> None:
     # a slow model plans 6 of 15 frames, the depth-only checks note all 15: the stamps kept for
     # glass-to-cue must not grow with the walk (they did, by the frames the model skipped)
-    opts = RunOptions(out=tmp_path, profile=load_feedback_profile("default"))
-    loop = LiveLoop(lambda: LiveFake({}), lambda: TruthSegmenter({}), opts)
+    stamps = Stamps(threading.Lock())
     for k in range(2000):
-        loop._note_capture(k, float(k))
+        stamps.note(k, float(k))
         if k % 5 == 0:
-            loop._note_capture(k, float(k))  # the full plan of a frame already checked
-    assert len(loop._cap_of) == 512 and min(loop._cap_of) == 2000 - 512
+            stamps.note(k, float(k))  # the full plan of a frame already checked
+    assert len(stamps) == 512 and stamps.oldest() == 2000 - 512
+    assert stamps.get(1999) == 1999.0 and stamps.get(3) is None
 
 
 def test_a_full_disk_stops_the_recording_never_the_guidance(tmp_path: Path) -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.reopen import Reopener
+from app.live.health import Reopener
 from devices.recovery import BACKOFF_S
 
 

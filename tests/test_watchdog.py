@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.watchdog import Watchdog, WatchdogLimits
+from app.live.watchdog import Watchdog, WatchdogLimits
 from feedback.scheduler import LOST
 
 

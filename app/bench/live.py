@@ -117,7 +117,7 @@ def pipeline(
         "fps": s["throughput_fps"],
         "model_ms_p50": s["stages_ms"]["model"]["p50"],
         "glass_to_cue_ms": s["glass_to_cue_ms"],
-        "glass_to_cue_all_ms": [round(v, 2) for v in loop.glass_to_cue],
+        "glass_to_cue_all_ms": [round(v, 2) for v in loop.report.glass_to_cue],
         "glass_to_feedback_ms": s["stages_ms"]["glass_to_feedback"],
         "stages_ms": {k: v["p50"] for k, v in s["stages_ms"].items()},
         "cues": s["cues"],
