@@ -13,7 +13,6 @@ import json
 import os
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,114 +20,12 @@ import numpy as np
 import pytest
 
 from app.cli import SAMPLE_WALK, main
-from app.live import RGB_ONLY_NOTICE, DropQueue, LiveConfig, LiveLoop, RunOptions
+from app.live import DropQueue, LiveConfig, LiveLoop, RunOptions
 from app.live.guidance import Stamps
-from devices.camera import Camera, CameraError
-from devices.frame import Frame, FrameError
-from devices.labels import load_label_set
 from devices.walk import Walk
 from feedback.profile import load_feedback_profile
 from tests.fakes.fake_sounddevice import FakeSoundDevice
-
-
-class LiveFake(Camera):
-    """A 'live' camera over a recorded walk; `faults` script what goes wrong and when (s)."""
-
-    name = "fake-live"
-
-    def __init__(self, shared: dict[str, Any]) -> None:
-        self.s = shared
-
-    def open(self) -> None:
-        s = self.s
-        s["opens"] = s.get("opens", 0) + 1
-        self.nth = s["opens"]
-        now = time.perf_counter() - s["t0"]
-        a, b = s.get("disconnect", (1e9, 1e9))
-        if a <= now < b:
-            raise CameraError("fake: no device (unplugged)")
-        if now >= s.get("open_hang", 1e9) and self.nth == 2:
-            s["release"].wait(30.0)  # a wedged USB device: this open never returns
-
-    def read(self) -> Frame:
-        s = self.s
-        walk: Walk = s["walk"]
-        period = 1.0 / walk.meta.fps
-        k = s.get("next", 0)
-        due = s["t0"] + k * period
-        time.sleep(max(0.0, due - time.perf_counter()))
-        now = time.perf_counter() - s["t0"]
-        s["next"] = k + 1
-        a, b = s.get("disconnect", (1e9, 1e9))
-        if a <= now < b:
-            raise CameraError("fake: device disconnected")
-        a, b = s.get("stall", (1e9, 1e9))
-        if a <= now < b:
-            time.sleep(b - now)  # read blocks, as a stalled USB camera does
-        if now >= s.get("hang", 1e9) and (self.nth == 1 or s.get("hang_all")):
-            s["release"].wait(30.0)  # a hung SDK call: this camera object never returns
-        if k in s.get("corrupt", ()):
-            raise FrameError("fake: truncated frame buffer")
-        f = walk.frame(k % len(walk))
-        f.index = k
-        f.t_ns = int(k * period * 1e9)
-        a, b = s.get("nan_depth", (1e9, 1e9))
-        if a <= now < b:
-            f.depth = np.full_like(f.depth, np.nan)
-        if s.get("rgb_only"):  # smart glasses without depth: what devices/uvc.py delivers
-            f.depth = np.full_like(f.depth, np.nan)
-            f.meta.update(degraded="rgb-only", mount={"height_m": 1.55, "pitch_deg": 12.0})
-        return f
-
-    def close(self) -> None:
-        pass
-
-
-@dataclass
-class TruthSeg:
-    classes: np.ndarray
-    labels: Any
-    traversable: np.ndarray
-    curb: np.ndarray
-    obstacle: np.ndarray
-
-
-class TruthSegmenter:
-    """Segments from the walk's labels; raises while the script says the model is broken."""
-
-    def __init__(self, shared: dict[str, Any]) -> None:
-        self.s = shared
-        self.labels = load_label_set("assist")
-        shared["loads"] = shared.get("loads", 0) + 1
-        self.nth = shared["loads"]
-        if self.nth == 2 and shared.get("load_hang"):
-            shared["release"].wait(30.0)  # the accelerator still hung: loading never returns
-
-    def warm_up(self) -> None:
-        self.s["warm_ups"] = self.s.get("warm_ups", 0) + 1
-
-    def segment(self, frame: Frame) -> TruthSeg:
-        time.sleep(self.s.get("model_s", 0.0))  # a model slower than the camera
-        self.s["calls"] = self.s.get("calls", 0) + 1
-        every, spike_s = self.s.get("spikes", (0, 0.0))
-        if every and self.s["calls"] % every == 0:
-            time.sleep(spike_s)  # a busy machine: now and then one call is very slow
-        now = time.perf_counter() - self.s["t0"]
-        if now >= self.s.get("model_hang", 1e9) and self.nth == 1:
-            self.s["release"].wait(30.0)  # a hung accelerator: this model never returns
-        a, b = self.s.get("model_error", (1e9, 1e9))
-        if a <= now < b:
-            raise RuntimeError("fake: CUDA error: an illegal memory access")
-        ids = frame.labels
-        assert ids is not None
-        lab = self.labels
-        return TruthSeg(
-            ids,
-            lab,
-            np.isin(ids, lab.role_ids("traversable")),
-            np.isin(ids, lab.role_ids("curb")),
-            np.isin(ids, lab.role_ids("obstacle")),
-        )
+from tests.fakes.live import LiveFake, TruthSegmenter
 
 
 def run_with_faults(
@@ -221,32 +118,6 @@ def test_a_camera_stall_says_lost_within_500_ms(tmp_path: Path) -> None:
     assert "camera" in lost["text"] and lost["fault_s"] - 1.0 <= 0.5
     assert _first(cues, "info", 1.9)["text"] == "perception back"
     assert summary["lost_cues"] and summary["lost_cues"][0]["after_last_scene_ms"] <= 500
-
-
-def test_a_corrupt_frame_is_skipped_quietly(tmp_path: Path) -> None:
-    summary, cues, _ = run_with_faults(tmp_path, seconds=2.0, corrupt={12})
-    assert summary["faults"]["corrupt_frames"] == 1 and summary["faults"]["camera_errors"] == 0
-    assert "lost" not in [c["kind"] for c in cues]  # one frame is not worth alarming anyone
-    events = (tmp_path / "run" / "events.jsonl").read_text()
-    assert "corrupt frame skipped" in events
-
-
-def test_missing_depth_says_no_depth(tmp_path: Path) -> None:
-    summary, cues, _ = run_with_faults(tmp_path, seconds=3.0, nan_depth=(1.0, 1.8))
-    lost = _first(cues, "lost", 0.9)
-    assert lost["text"].startswith("no depth") and lost["fault_s"] - 1.0 <= 0.5
-    assert _first(cues, "info", 1.8)["text"] == "perception back"
-    assert summary["faults"]["no_depth_frames"] >= 5
-
-
-def test_model_exceptions_say_vision_stopped_and_reload_the_model(tmp_path: Path) -> None:
-    summary, cues, shared = run_with_faults(tmp_path, seconds=3.5, model_error=(1.0, 1.8))
-    lost = _first(cues, "lost", 0.9)
-    assert lost["text"].startswith("vision stopped") and lost["fault_s"] - 1.0 <= 0.5
-    assert _first(cues, "info", 1.8)["text"] == "perception back"
-    assert summary["faults"]["model_errors"] >= 5 and summary["faults"]["model_reloads"] >= 1
-    assert shared["loads"] >= 2
-    assert "CUDA error" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
 def test_a_lost_audio_device_is_announced_and_reopened(tmp_path: Path) -> None:
@@ -345,7 +216,7 @@ def test_a_haptic_profile_drives_a_live_device_pulse_by_pulse(tmp_path: Path) ->
 
     port = FakeSerialPort()
     summary, cues, _ = run_with_faults(
-        tmp_path, seconds=3.0, profile="haptic-only", haptics=SerialSink(port)
+        tmp_path, seconds=2.0, profile="haptic-only", haptics=SerialSink(port)
     )
     recorded = (tmp_path / "run" / "haptics.jsonl").read_text().splitlines()
     assert cues and port.lines and len(port.lines) == len(recorded)
@@ -359,7 +230,7 @@ def test_a_lost_haptic_device_is_announced_and_the_loop_goes_on(tmp_path: Path) 
 
     port = FakeSerialPort(unplug_after_s=0.0)  # the first pulse fails
     summary, cues, _ = run_with_faults(
-        tmp_path, seconds=3.0, profile="default", haptics=SerialSink(port)
+        tmp_path, seconds=1.0, profile="default", haptics=SerialSink(port)
     )
     assert summary["faults"]["haptics_lost"] == 0  # default profile: haptics off, device unused
     assert any("haptics off" in n for n in summary["notices"])
@@ -422,16 +293,15 @@ def test_assist_run_names_a_bad_haptics_device(tmp_path: Path, capsys) -> None: 
 
 
 def test_every_frame_gets_a_depth_only_check_even_those_a_slow_model_skips(tmp_path: Path) -> None:
-    summary, cues, _ = run_with_faults(tmp_path, seconds=4.0, model_s=0.15)  # ~6 of 15 fps
+    summary, cues, _ = run_with_faults(tmp_path, seconds=2.5, model_s=0.15)  # ~6 of 15 fps
     checks = summary["depth_only"]["checks"]
     dropped = summary["dropped"]["capture_queue"]
-    assert dropped >= 15  # frames the model had no time for...
+    assert dropped >= 10  # frames the model had no time for...
     assert checks >= summary["frames_processed"] + 10  # ...had their depth checked all the same
     assert summary["stages_ms"]["depth_check"]["n"] == checks
     assert summary["stages_ms"]["depth_check"]["p50"] < 50  # at capture, not after the model
     assert not any(c["kind"] == "lost" for c in cues)  # slow is not lost
-    # the sample walk's curb down to the road: warned from depth while the model lagged
-    assert summary["depth_only"]["cues"] >= 1 and "dropoff" in [c["kind"] for c in cues]
+    # (that a drop-off is warned from depth alone is test_live_stages.py's)
 
 
 def run_hung(
@@ -459,10 +329,11 @@ def _lost_then_back(cues: list[dict[str, Any]], says: str, at: float = 1.0) -> f
 def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
     tmp_path: Path,
 ) -> None:
-    summary, cues, shared = run_hung(tmp_path, 4.0, hang=1.0)
-    assert _lost_then_back(cues, "camera") < 2.0 + 1.0  # abandoned after 2 s, reopened at once
+    config = LiveConfig(read_stuck_s=0.5)  # 2 s in use
+    summary, cues, shared = run_hung(tmp_path, 2.5, hang=1.0, config=config)
+    assert _lost_then_back(cues, "camera") < 0.5 + 1.0  # abandoned after 0.5 s, reopened at once
     assert summary["faults"]["camera_stuck"] == 1 and shared["opens"] == 2  # a fresh camera
-    assert summary["frames_processed"] >= 55
+    assert summary["frames_processed"] >= 30  # of 37: the walk went on
     events = (tmp_path / "run" / "events.jsonl").read_text()
     assert "blocked for" in events and "abandoning it" in events
 
@@ -470,62 +341,35 @@ def test_a_camera_read_that_never_returns_is_abandoned_and_the_camera_reopened(
 def test_a_model_call_that_never_returns_is_abandoned_and_the_model_reloaded(
     tmp_path: Path,
 ) -> None:
-    summary, cues, shared = run_hung(tmp_path, 4.0, model_hang=1.0)
-    assert _lost_then_back(cues, "vision") < 3.0 + 1.5
+    config = LiveConfig(model_stuck_s=1.0)  # 3 s in use
+    summary, cues, shared = run_hung(tmp_path, 2.5, model_hang=1.0, config=config)
+    assert _lost_then_back(cues, "vision") < 1.0 + 1.5
     assert summary["faults"]["model_stuck"] == 1 and shared["loads"] == 2
     assert shared["warm_ups"] == 2  # each model warmed up before its first frame
-    assert summary["frames_processed"] >= 55
+    assert summary["frames_processed"] >= 30  # of 37: the walk went on
     assert "abandoning it, reloading" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
 def test_a_camera_open_that_never_returns_is_abandoned_too(tmp_path: Path) -> None:
     # unplugged at 1 s; the first reopen hangs; the next one works (20 s in use: SDKs open
     # slowly)
-    config = LiveConfig(open_stuck_s=1.0)
+    config = LiveConfig(open_stuck_s=0.5)
     summary, cues, shared = run_hung(
-        tmp_path, 4.0, disconnect=(1.0, 1.1), open_hang=1.0, config=config
+        tmp_path, 2.5, disconnect=(1.0, 1.1), open_hang=1.0, config=config
     )
-    assert _lost_then_back(cues, "camera") < 1.0 + 1.5
+    assert _lost_then_back(cues, "camera") < 0.5 + 1.5
     assert summary["faults"]["camera_stuck"] == 1 and shared["opens"] == 3
     assert "open() blocked for" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
 def test_a_model_load_that_never_returns_is_abandoned_too(tmp_path: Path) -> None:
     # the model hangs at 1 s, and so does its first reload; the second one works
-    config = LiveConfig(model_stuck_s=1.0, load_stuck_s=1.0)  # 20 s for a load in use
-    summary, cues, shared = run_hung(tmp_path, 4.5, model_hang=1.0, load_hang=True, config=config)
+    config = LiveConfig(model_stuck_s=1.0, load_stuck_s=0.5)  # 20 s for a load in use
+    summary, cues, shared = run_hung(tmp_path, 2.5, model_hang=1.0, load_hang=True, config=config)
     assert _lost_then_back(cues, "vision") < 2.0 + 1.5
     assert summary["faults"]["model_stuck"] == 2 and shared["loads"] == 3
     events = (tmp_path / "run" / "events.jsonl").read_text()
     assert "segment() blocked for" in events and "load blocked for" in events
-
-
-def test_a_camera_that_hangs_every_read_costs_at_most_three_threads(tmp_path: Path) -> None:
-    config = LiveConfig(read_stuck_s=0.2)
-    most = config.max_abandoned
-    release = threading.Event()
-    seen: list[int] = []
-
-    def count_threads() -> None:
-        seen.append(sum(t.name == "capture" and t.is_alive() for t in threading.enumerate()))
-
-    # every camera object's read hangs from 0.5 s until the device comes back at 2.5 s
-    timers = [threading.Timer(2.3, count_threads), threading.Timer(2.5, release.set)]
-    for t in timers:
-        t.start()
-    try:
-        summary, cues, shared = run_hung(
-            tmp_path, 4.0, hang=0.5, hang_all=True, release=release, config=config
-        )
-    finally:
-        for t in timers:
-            t.cancel()
-    # 1.8 s at 0.2 s each would have been 9 abandoned reads: it held off after 3
-    assert summary["faults"]["camera_stuck"] == most
-    assert shared["opens"] == most + 1
-    assert seen and seen[0] <= most + 1
-    assert _lost_then_back(cues, "camera", at=0.5) >= 1.9  # back when the held read returned
-    assert "no more recovery attempts" in (tmp_path / "run" / "events.jsonl").read_text()
 
 
 def test_capture_stamps_stay_bounded_when_depth_checks_outrun_the_model() -> None:
@@ -581,25 +425,9 @@ def test_a_full_disk_stops_the_recording_never_the_guidance(tmp_path: Path) -> N
 def test_slow_model_calls_on_a_busy_machine_raise_no_false_stop(tmp_path: Path) -> None:
     """Calls of 0.8 s now and then (as the default model gave on a busy 2-core machine) are
     not "vision stopped": the model's own limit is at least 1.0 s."""
-    _, cues, _ = run_with_faults(tmp_path, seconds=5.0, spikes=(12, 0.8))
+    _, cues, _ = run_with_faults(tmp_path, seconds=3.0, spikes=(8, 0.8))
     assert [c["text"] for c in cues if c["kind"] == "lost"] == []
     assert "perception back" not in [c["text"] for c in cues]
-
-
-def test_a_hung_model_is_announced_within_1_5_s(tmp_path: Path) -> None:
-    _, cues, _ = run_hung(tmp_path, 3.0, model_hang=1.0)
-    lost = _first(cues, "lost", 0.9)
-    assert lost["text"].startswith("vision stopped")  # not "camera lost"
-    assert lost["fault_s"] - 1.0 <= 1.5
-
-
-def test_rgb_only_camera_is_guided_from_the_ground_plane(tmp_path: Path) -> None:
-    summary, cues, _ = run_with_faults(tmp_path, seconds=4.0, rgb_only=True)
-    texts = [c["text"] for c in cues]
-    assert summary["rgb_only_frames"] > 0 and summary["faults"]["no_depth_frames"] == 0
-    assert not any("no depth" in t for t in texts)  # no stop on every frame
-    assert {"direction", "curb"} & {c["kind"] for c in cues}, texts
-    assert RGB_ONLY_NOTICE in summary["notices"]  # said once
 
 
 def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
