@@ -17,6 +17,7 @@ import pytest
 from app.cli import SAMPLE_WALK
 from app.live import Job, LiveConfig, ManualClock, RunOptions
 from app.live.capture import Capture
+from app.live.context import StageContext
 from app.live.guidance import RGB_ONLY_NOTICE, Guidance, watch_tick
 from app.live.health import Channels
 from app.live.model import Segment
@@ -51,15 +52,9 @@ class Rig:
             event(level, source, msg),
         )[-1]
 
-    def common(self) -> dict[str, Any]:
-        return dict(
-            config=self.config,
-            clock=self.clock,
-            report=self.report,
-            watch=self.watch,
-            supervisor=self.sup,
-            stop=self.stop,
-            fast=False,
+    def ctx(self) -> StageContext:
+        return StageContext(
+            self.config, self.clock, self.report, self.watch, self.sup, self.stop, fast=False
         )
 
 
@@ -202,10 +197,10 @@ def _capture(rig: Rig, shared: dict[str, Any]) -> tuple[Capture, DropQueue[Job]]
     out: DropQueue[Job] = DropQueue(100)
     cap = Capture(
         lambda: ScriptedCamera(shared),
+        rig.ctx(),
         out=out,
         depth_out=DropQueue(1),
         wake=DropQueue(1),
-        **rig.common(),
     )
     rig.sup.add("camera", cap.run, "capture", "reopening")
     return cap, out
@@ -283,7 +278,7 @@ def test_model_errors_are_logged_and_five_in_a_row_reload_the_model() -> None:
     shared: dict[str, Any] = {"fail": set(range(3, 8))}  # calls 3-7 fail
     inp = PacedQueue(rig.clock)
     out: DropQueue[Job] = DropQueue(100)
-    seg = Segment(lambda: ScriptedModel(rig, shared), inp=inp, out=out, **rig.common())
+    seg = Segment(lambda: ScriptedModel(rig, shared), rig.ctx(), inp=inp, out=out)
     rig.sup.add("model", seg.run, "segment", "reloading")
     seg.segmenter = ScriptedModel(rig, shared)
     for k in range(16):

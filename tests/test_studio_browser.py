@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
-import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -55,24 +53,14 @@ FLAGS = (
 
 @pytest.fixture(scope="module")
 def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
-    import uvicorn
-
+    from app.studio.serve import background
     from app.studio.server import StudioConfig, create_app
 
     root = tmp_path_factory.mktemp("studio-browser")
     cfg = StudioConfig(walks=root / "walks", profiles=root / "profiles", work=root / "work")
     app = create_app(cfg, allowed_hosts=["127.0.0.1", "localhost"])  # as `assist studio`
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    end = time.monotonic() + 30
-    while not server.started and time.monotonic() < end:
-        time.sleep(0.05)
-    yield {"url": f"http://127.0.0.1:{sock.getsockname()[1]}/", "profiles": cfg.profiles}
-    server.should_exit = True
-    thread.join(timeout=10)
+    with background(app) as base:
+        yield {"url": f"{base}/", "profiles": cfg.profiles}
     app.state.studio.queue.close()
 
 

@@ -11,10 +11,8 @@ until it is done, then fetch its video, sound and captions. The first round is t
 from __future__ import annotations
 
 import json
-import socket
 import statistics
 import tempfile
-import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -39,8 +37,7 @@ def _post(url: str, body: dict[str, Any]) -> dict[str, Any]:
 
 
 def run(reps: int = 3, walk: Path = SAMPLE_WALK) -> dict[str, Any]:
-    import uvicorn
-
+    from app.studio.serve import background
     from app.studio.server import StudioConfig, create_app
 
     rounds = []
@@ -54,15 +51,7 @@ def run(reps: int = 3, walk: Path = SAMPLE_WALK) -> dict[str, Any]:
         app = create_app(
             StudioConfig(walks=walks, profiles=Path(tmp) / "profiles", work=Path(tmp) / "work")
         )
-        sock = socket.socket()
-        sock.bind(("127.0.0.1", 0))
-        base = f"http://127.0.0.1:{sock.getsockname()[1]}"
-        server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
-        thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-        thread.start()
-        while not server.started:
-            time.sleep(0.01)
-        try:
+        with background(app) as base:
             for _ in range(reps):
                 t0 = time.perf_counter()
                 for path in (
@@ -95,9 +84,6 @@ def run(reps: int = 3, walk: Path = SAMPLE_WALK) -> dict[str, Any]:
                         "cues": job["stats"]["cues"],
                     }
                 )
-        finally:
-            server.should_exit = True
-            thread.join(timeout=10)
     renders = [r["render_s"] for r in rounds]
     return {
         "walk": str(walk),

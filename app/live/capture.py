@@ -19,46 +19,31 @@ from typing import Any
 
 import numpy as np
 
-from app.live.config import Clock, LiveConfig
+from app.live.context import Stage, StageContext
 from app.live.queues import DropQueue, Job
-from app.live.report import Report
-from app.live.supervisor import Supervisor
-from app.live.watchdog import Watchdog
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError
 from devices.recovery import Backoff
 from devices.walk import WalkError
 
 
-class Capture:
+class Capture(Stage):
     STAGE = "camera"
 
     def __init__(
         self,
         open_camera: Callable[[], Camera],
+        ctx: StageContext,
         *,
-        config: LiveConfig,
-        clock: Clock,
-        report: Report,
-        watch: Watchdog,
-        supervisor: Supervisor,
-        stop: threading.Event,
         out: DropQueue[Job],
         depth_out: DropQueue[Job],
         wake: DropQueue[Job],
-        fast: bool,
     ) -> None:
         self.open_camera = open_camera
-        self.config = config
-        self.clock = clock
-        self.report = report
-        self.watch = watch
-        self.sup = supervisor
-        self.stop = stop
+        super().__init__(ctx)
         self.out = out  # to the model
         self.depth_out = depth_out  # to the depth-only check
         self.wake = wake  # the feedback thread's queue, woken for each new frame
-        self.fast = fast
         self.camera: Camera | None = None  # an open camera for the first generation to use
 
     def run(self, gen: int) -> None:

@@ -20,6 +20,7 @@ from tqdm import tqdm
 
 from app.live.capture import Capture, close_quietly
 from app.live.config import RunOptions
+from app.live.context import StageContext
 from app.live.guidance import Guidance, watch_tick
 from app.live.health import Channels
 from app.live.model import Segment, SegmenterLike, warm_up
@@ -59,19 +60,13 @@ class LiveLoop:
         # when the camera and the model last delivered, and why either is down
         self.watch = Watchdog(cfg.watchdog, fast=opts.fast)
         self.sup = Supervisor(cfg, self.clock, self.report, self.stop_event)
-        common: dict[str, Any] = dict(
-            config=cfg,
-            clock=self.clock,
-            report=self.report,
-            watch=self.watch,
-            supervisor=self.sup,
-            stop=self.stop_event,
-            fast=opts.fast,
+        ctx = StageContext(
+            cfg, self.clock, self.report, self.watch, self.sup, self.stop_event, opts.fast
         )
         self.capture = Capture(
-            open_camera, out=self.seg_q, depth_out=self.depth_q, wake=self.fb_q, **common
+            open_camera, ctx, out=self.seg_q, depth_out=self.depth_q, wake=self.fb_q
         )
-        self.segment = Segment(open_segmenter, inp=self.seg_q, out=self.fb_q, **common)
+        self.segment = Segment(open_segmenter, ctx, inp=self.seg_q, out=self.fb_q)
         self.sup.add("camera", self.capture.run, "capture", "reopening")
         self.sup.add("model", self.segment.run, "segment", "reloading")
         self.outputs = Outputs(opts, self.report, self.out_q, self.stop_event)

@@ -8,16 +8,12 @@ Every (re)load is followed by the segmenter's own warm-up, so no walker waits on
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from typing import Any, Protocol
 
 from app.live.capture import put_end
-from app.live.config import Clock, LiveConfig
+from app.live.context import Stage, StageContext
 from app.live.queues import DropQueue, Job
-from app.live.report import Report
-from app.live.supervisor import Supervisor
-from app.live.watchdog import Watchdog
 from devices.frame import Frame
 from devices.recovery import Backoff
 
@@ -26,33 +22,21 @@ class SegmenterLike(Protocol):
     def segment(self, frame: Frame) -> Any: ...
 
 
-class Segment:
+class Segment(Stage):
     STAGE = "model"
 
     def __init__(
         self,
         open_segmenter: Callable[[], SegmenterLike],
+        ctx: StageContext,
         *,
-        config: LiveConfig,
-        clock: Clock,
-        report: Report,
-        watch: Watchdog,
-        supervisor: Supervisor,
-        stop: threading.Event,
         inp: DropQueue[Job],
         out: DropQueue[Job],
-        fast: bool,
     ) -> None:
         self.open_segmenter = open_segmenter
-        self.config = config
-        self.clock = clock
-        self.report = report
-        self.watch = watch
-        self.sup = supervisor
-        self.stop = stop
+        super().__init__(ctx)
         self.inp = inp
         self.out = out
-        self.fast = fast
         self.segmenter: SegmenterLike | None = None  # a loaded model for the first generation
 
     def run(self, gen: int) -> None:

@@ -3,9 +3,14 @@ address is one line from the CLI, not a server log."""
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import sys
+import threading
+import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 LOCAL = ("127.0.0.1", "localhost", "::1")
 
@@ -56,3 +61,26 @@ def serve(
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False))
     server.run(sockets=[sock])
     return 0
+
+
+@contextlib.contextmanager
+def background(app: Any, timeout_s: float = 30.0) -> Iterator[str]:
+    """`app` served by uvicorn from a thread on a free 127.0.0.1 port, for benchmarks and tests:
+    yields its base URL ("http://127.0.0.1:PORT") once it accepts requests, stops it after."""
+    import uvicorn
+
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    end = time.monotonic() + timeout_s
+    while not server.started:
+        if time.monotonic() > end or not thread.is_alive():
+            raise RuntimeError(f"the studio server did not start within {timeout_s:.0f} s")
+        time.sleep(0.01)
+    try:
+        yield f"http://127.0.0.1:{sock.getsockname()[1]}"
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)
