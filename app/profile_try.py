@@ -18,11 +18,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 from tqdm import tqdm
 
-from app.viewer import overlay_image
+from app.viewer import VideoOut, overlay_image
 from devices.frame import FrameError
 from devices.labels import LabelSet, load_label_set
 from devices.replay import open_recording
@@ -109,30 +108,15 @@ def _try_profile(
     rec = open_recording(walk)
     if len(rec) == 0:
         raise WalkError(f"{walk}: the walk has no frames")
-    segmenter = None
-    walk_labels = None
-    if rec.meta.labels is not None:
-        # A label set this install does not ship: the model makes the masks.
-        with contextlib.suppress(ConfigError):
-            walk_labels = load_label_set(rec.meta.labels)
-    if model is not None or walk_labels is None:
-        from app.segment import default_model
-        from assist.runtime import Segmenter
-
-        segmenter = Segmenter(model or default_model())
+    segmenter, walk_labels = _mask_source(rec, model)
     out.mkdir(parents=True, exist_ok=True)
-    speed = ASSUMED_SPEED_M_S
-    truth = Path(walk) / "synthetic.json"
-    if truth.exists():
-        speed = float(json.loads(truth.read_text()).get("walking_speed_m_s", speed))
     guide, mixer = Guide(profile), Mixer(profile.volume_db, profile.balance)
-    sched = guide.scheduler
     haptics = RecordingSink()
     renderer = CueRenderer(profile, mixer, haptics)
     n = len(rec) if frames is None else min(frames, len(rec))
     t0 = rec.t_ns[0]
     cues: list[Cue] = []
-    writer = None
+    writer = VideoOut(out / video_name, rec.meta.fps) if video else None
     caption, caption_until = "", -1.0
     duration = 0.0
     skipped: list[str] = []
@@ -141,55 +125,85 @@ def _try_profile(
             f = rec.frame(k)
         except (WalkError, FrameError, OSError) as exc:  # a bad frame is skipped, as in run
             skipped.append(str(exc))
-            if on_frame is not None:
-                on_frame(k + 1, n)
-            continue
-        t = (f.t_ns - t0) * 1e-9
-        duration = t
-        masks = _masks(f, segmenter, walk_labels)
-        scene, new = guide.step(t, f, masks)
-        assert scene is not None
-        cues += new
-        for c in new:
-            renderer.cue(c, t)
-            caption, caption_until = c.text, t + 2.0
-        renderer.frame(scene, t)
-        if video:
-            img = overlay_image(
-                f,
-                masks.traversable,
-                masks.curb,
-                masks.obstacle,
-                scene.best_bearing_deg if scene.ok else None,
-                caption if t < caption_until else "",
-                sched.state.value,
-            )
-            if writer is None:
-                writer = cv2.VideoWriter(
-                    str(out / video_name),
-                    cv2.VideoWriter.fourcc(*("VP80" if video_name.endswith(".webm") else "mp4v")),
-                    rec.meta.fps,
-                    (img.shape[1], img.shape[0]),
-                )
-            writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        else:
+            t = duration = (f.t_ns - t0) * 1e-9
+            masks = _masks(f, segmenter, walk_labels)
+            scene, new = guide.step(t, f, masks)
+            assert scene is not None
+            cues += new
+            for c in new:
+                renderer.cue(c, t)
+                caption, caption_until = c.text, t + 2.0
+            renderer.frame(scene, t)
+            if writer is not None:
+                shown = caption if t < caption_until else ""
+                writer.write(_overlay(f, masks, scene, shown, guide.scheduler.state.value))
         if on_frame is not None:
             on_frame(k + 1, n)
     if writer is not None:
-        writer.release()
-    (out / "cues.jsonl").write_text("".join(c.to_json() + "\n" for c in cues))
-    if profile.modalities.haptics:
-        (out / "haptics.jsonl").write_text(haptics.to_jsonl())
-    mixer.write_wav(str(out / "audio.wav"), duration + 0.5)
+        writer.close()
     if len(skipped) == n:
         raise WalkError(f"{walk}: no readable frame (first problem: {skipped[0]})")
-    stats = _stats(cues, duration, speed, profile)
+    stats = _stats(cues, duration, _walking_speed(walk), profile)
     stats["skipped_frames"] = len(skipped)
     stats["skipped"] = skipped[:100]  # why, naming each frame's file (the first 100)
-    (out / "stats.json").write_text(json.dumps(stats, indent=1))
+    _write(out, cues, haptics if profile.modalities.haptics else None, mixer, duration, stats)
     notices = list(mixer.notices)
     if skipped:
         notices.append(f"skipped {len(skipped)} unreadable frames (first: {skipped[0]})")
     return TryResult(cues, stats, notices)
+
+
+def _mask_source(rec: Any, model: Path | None) -> tuple[Any, LabelSet | None]:
+    """Where the masks come from: the walk's own labels (a synthetic or labelled walk, with a
+    label set this install ships), else the model (`model`, or the default)."""
+    walk_labels = None
+    if rec.meta.labels is not None:
+        # A label set this install does not ship: the model makes the masks.
+        with contextlib.suppress(ConfigError):
+            walk_labels = load_label_set(rec.meta.labels)
+    if model is None and walk_labels is not None:
+        return None, walk_labels
+    from app.segment import default_model
+    from assist.runtime import Segmenter
+
+    return Segmenter(model or default_model()), walk_labels
+
+
+def _walking_speed(walk: Path) -> float:
+    """The walker's speed: the synthetic world's, else ASSUMED_SPEED_M_S."""
+    truth = Path(walk) / "synthetic.json"
+    if truth.exists():
+        return float(json.loads(truth.read_text()).get("walking_speed_m_s", ASSUMED_SPEED_M_S))
+    return ASSUMED_SPEED_M_S
+
+
+def _overlay(f: Any, masks: RoleMasks, scene: Any, caption: str, state: str) -> np.ndarray:
+    return overlay_image(
+        f,
+        masks.traversable,
+        masks.curb,
+        masks.obstacle,
+        scene.best_bearing_deg if scene.ok else None,
+        caption,
+        state,
+    )
+
+
+def _write(
+    out: Path,
+    cues: list[Cue],
+    haptics: RecordingSink | None,
+    mixer: Mixer,
+    duration_s: float,
+    stats: dict[str, Any],
+) -> None:
+    """The try's files: cues.jsonl, haptics.jsonl (with haptics on), audio.wav, stats.json."""
+    (out / "cues.jsonl").write_text("".join(c.to_json() + "\n" for c in cues))
+    if haptics is not None:
+        (out / "haptics.jsonl").write_text(haptics.to_jsonl())
+    mixer.write_wav(str(out / "audio.wav"), duration_s + 0.5)
+    (out / "stats.json").write_text(json.dumps(stats, indent=1))
 
 
 def _stats(

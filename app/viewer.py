@@ -103,6 +103,48 @@ def overlay_image(
     return img
 
 
+#: OpenCV's codec for each video suffix this product writes.
+FOURCC = {".mp4": "mp4v", ".webm": "VP80", ".avi": "MJPG"}
+
+
+class VideoOut:
+    """A video file opened at the first frame's size (RGB frames in, written as BGR); a suffix
+    or codec OpenCV cannot write is a ValueError naming the file."""
+
+    def __init__(self, path: Path, fps: float) -> None:
+        self.path, self.fps = Path(path), fps
+        self._writer: Any = None
+
+    def write(self, rgb: np.ndarray, times: int = 1) -> None:
+        """The frame, `times` times (a frame held over dropped ones keeps video and sound in
+        step)."""
+        if self._writer is None:
+            code = FOURCC.get(self.path.suffix.lower())
+            w = (
+                None
+                if code is None
+                else cv2.VideoWriter(
+                    str(self.path),
+                    cv2.VideoWriter.fourcc(*code),
+                    self.fps,
+                    (rgb.shape[1], rgb.shape[0]),
+                )
+            )
+            if w is None or not w.isOpened():
+                raise ValueError(
+                    f"{self.path}: OpenCV cannot write this video type; use {', '.join(FOURCC)}"
+                )
+            self._writer = w
+        bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+        for _ in range(times):
+            self._writer.write(bgr)
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+
+
 def write_view(
     frames: Iterable[Frame],
     out: Path,
@@ -131,19 +173,12 @@ def write_view(
             sheet = np.vstack([sheet, legend(labels, sheet.shape[1])])
         cv2.imwrite(str(out), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
         return len(rows)
-    fourcc = cv2.VideoWriter.fourcc(*("mp4v" if out.suffix.lower() == ".mp4" else "MJPG"))
-    writer = None
+    video = VideoOut(out, fps)
     n = 0
-    for f in frames:
-        row = panel(f, labels)
-        if writer is None:
-            writer = cv2.VideoWriter(str(out), fourcc, fps, (row.shape[1], row.shape[0]))
-            if not writer.isOpened():
-                raise ValueError(
-                    f"{out}: OpenCV cannot write this video type; use .mp4, .avi or .png"
-                )
-        writer.write(cv2.cvtColor(row, cv2.COLOR_RGB2BGR))
-        n += 1
-    if writer is not None:
-        writer.release()
+    try:
+        for f in frames:
+            video.write(panel(f, labels))
+            n += 1
+    finally:
+        video.close()
     return n

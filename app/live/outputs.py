@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import sys
 import threading
-from typing import Any
 
 import cv2
 import numpy as np
@@ -16,7 +15,7 @@ import numpy as np
 from app.live.config import RunOptions
 from app.live.queues import DropQueue, Job
 from app.live.report import Report
-from app.viewer import overlay_image
+from app.viewer import VideoOut, overlay_image
 from devices.walk import CameraInfo, WalkWriter
 from feedback.planner import Scene
 
@@ -35,7 +34,7 @@ class Outputs:
         self.report = report
         self.inp = inp
         self.stop = stop
-        self._video: Any = None
+        self._video = VideoOut(opts.out / "overlay.mp4", opts.fps) if opts.video else None
         self._writer: WalkWriter | None = None
         self._last_t: float | None = None
 
@@ -53,7 +52,7 @@ class Outputs:
             except Exception as exc:
                 self.report.event("error", "outputs", str(exc))
         if self._video is not None:
-            self._video.release()
+            self._video.close()
         if self._writer is not None:
             self._writer.close()
 
@@ -86,28 +85,15 @@ class Outputs:
             caption,
             state,
         )
-        bgr = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
-        if o.video:
-            self._write_video(bgr, job.t_s)
+        if self._video is not None:
+            # keep the video in step with the audio: repeat a frame over dropped ones
+            fps, last = self.o.fps, self._last_t
+            repeats = 1 if last is None else max(1, round((job.t_s - last) * fps))
+            self._video.write(img, min(repeats, int(2 * fps)))
+            self._last_t = job.t_s
         if show:
-            cv2.imshow("assist", bgr)
+            cv2.imshow("assist", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
             cv2.waitKey(1)
-
-    def _write_video(self, bgr: np.ndarray, t_s: float) -> None:
-        fps = self.o.fps
-        if self._video is None:
-            self._video = cv2.VideoWriter(
-                str(self.o.out / "overlay.mp4"),
-                cv2.VideoWriter.fourcc(*"mp4v"),
-                fps,
-                (bgr.shape[1], bgr.shape[0]),
-            )
-        # keep the video in step with the audio: repeat a frame over dropped ones
-        last = self._last_t
-        repeats = 1 if last is None else max(1, round((t_s - last) * fps))
-        for _ in range(min(repeats, int(2 * fps))):
-            self._video.write(bgr)
-        self._last_t = t_s
 
 
 def can_show(report: Report) -> bool:
