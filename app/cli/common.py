@@ -79,6 +79,11 @@ def size_arg(text: str) -> tuple[int, int]:
     return w, h
 
 
+def quiet_argument(p: argparse.ArgumentParser, what: str = "no progress bar") -> None:
+    """`-q/--quiet`, the one spelling every long-running command takes."""
+    p.add_argument("-q", "--quiet", action="store_true", help=what)
+
+
 def device_arguments(p: argparse.ArgumentParser) -> None:
     """The options that pick a live camera's device, shared by `run` and `record`."""
     p.add_argument("--serial", help="live cameras: serial number of the device to open")

@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.cli.common import count_arg, duration_arg, size_arg, threads_arg
+from app.cli.common import count_arg, duration_arg, quiet_argument, size_arg, threads_arg
 from devices.schema import ConfigError
 
 if TYPE_CHECKING:
@@ -194,7 +194,7 @@ def register_eval(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     )
     p.add_argument("--json", help="data/robustness: write the metrics as JSON")
     p.add_argument("--threads", type=threads_arg, help="onnxruntime threads [all cores]")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    quiet_argument(p, "no progress bars")
     p.set_defaults(fn=cmd_eval)
 
 

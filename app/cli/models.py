@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from app.cli.common import count_arg, ranged_arg, size_arg, threads_arg
+from app.cli.common import count_arg, quiet_argument, ranged_arg, size_arg, threads_arg
 from devices.schema import ConfigError
 
 
@@ -172,7 +172,7 @@ def register_train(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "--out", required=True, help="run folder: last.pt, best.pt, log.jsonl, curves.png"
     )
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    quiet_argument(p, "no progress bars")
     p.set_defaults(fn=cmd_train)
 
 
@@ -209,7 +209,7 @@ def register_teach(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         help="teacher probability that fills pixels without ground truth [0.8]",
     )
     p.add_argument("--threads", type=threads_arg, help="onnxruntime threads [all cores]")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_teach)
 
 
@@ -257,5 +257,5 @@ def register_segment(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--model", help="ONNX model [config/models/default.onnx]")
     p.add_argument("--threads", type=threads_arg, help="onnxruntime threads [all cores]")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_segment)

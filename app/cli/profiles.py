@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from app.cli.common import count_arg
+from app.cli.common import count_arg, quiet_argument
 
 
 def cmd_profile_try(args: argparse.Namespace) -> int:
@@ -97,7 +97,7 @@ def register_profile(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     p.add_argument(
         "--play", action="store_true", help="then play audio.wav on the sound card (if any)"
     )
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_profile_try)
     p = psub.add_parser("diff", help="compare two profiles on one walk")
     p.add_argument("a", help="first profile (preset or YAML)")
@@ -107,7 +107,7 @@ def register_profile(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
         "--out", default="assist-out/profile-diff", help="output folder [assist-out/profile-diff]"
     )
     p.add_argument("--frames", type=count_arg, help="only the first N frames")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_profile_diff)
     p = psub.add_parser("new", help="start a personal profile from a preset")
     p.add_argument("name", help="profile name")

@@ -12,6 +12,7 @@ from app.cli.common import (
     count_arg,
     device_arguments,
     duration_arg,
+    quiet_argument,
 )
 from config import SAMPLE_WALK
 from devices.schema import ConfigError
@@ -233,7 +234,7 @@ def register_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     p.add_argument("--camera-profile", help="camera profile for live and synthetic cameras")
     p.add_argument("--seed", type=int, default=0, help="synthetic: seed [0]")
     device_arguments(p)
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_run)
 
 
@@ -254,5 +255,5 @@ def register_record(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         action="store_true",
         help="replay/synthetic: as fast as possible, not in real time",
     )
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_record)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.cli.common import board_arg, count_arg, ranged_arg, rate_arg, size_arg
+from app.cli.common import board_arg, count_arg, quiet_argument, ranged_arg, rate_arg, size_arg
 from devices.schema import ConfigError
 
 
@@ -116,7 +116,7 @@ def register_synth(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         help="--stereo: video file name; .avi is lossless (FFV1), .mp4 is mp4v [sbs.avi]",
     )
     p.add_argument("--overwrite", action="store_true", help="replace an existing walk folder")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_synth)
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from app.cli.common import (
     count_arg,
+    quiet_argument,
 )
 from devices.walk import WalkError
 
@@ -150,7 +151,7 @@ def register_walk(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     )
     p.add_argument("walk", help="walk folder")
     p.add_argument("--out", required=True, help="rosbag2 folder to create")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_walk_export)
     p = wsub.add_parser(
         "import",
@@ -158,5 +159,5 @@ def register_walk(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     )
     p.add_argument("file", help="recording to convert")
     p.add_argument("--out", required=True, help="walk folder to create")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    quiet_argument(p)
     p.set_defaults(fn=cmd_walk_import)
