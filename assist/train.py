@@ -26,6 +26,7 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset, DistributedSampler, SequentialSampler
 from tqdm import tqdm
 
+from assist.curbs import CurbCache
 from assist.data.augment import AugmentConfig, augment_soft
 from assist.data.datasets import Mixture, SourceConfig, open_source
 from assist.eval.metrics import confusion, iou, mean_defined
@@ -35,7 +36,7 @@ from assist.models.erfpspnet import ERFPSPNet
 from assist.runtime import ModelMeta
 from assist.teach import TeacherCache, merge_labels
 from devices.labels import LabelSet, load_label_set
-from devices.schema import load_yaml, spec
+from devices.schema import ConfigError, load_yaml, spec
 
 
 @dataclass(kw_only=True)
@@ -81,10 +82,22 @@ class SyntheticConfig:
 
 @dataclass(kw_only=True)
 class InitConfig:
-    # Published weights to start from: a plain state dict (e.g. the Cityscapes ESPNetv2 files in
-    # ../shared/weights/; relative paths: from the working directory). Every tensor is loaded
-    # strictly but the classifier, mapped onto the label set (assist.models.pretrained).
+    # Weights to start from (relative paths: from the working directory): published weights as
+    # a plain state dict (e.g. the Cityscapes ESPNetv2 files in ../shared/weights/), every tensor
+    # loaded strictly but the classifier, mapped onto the label set (assist.models.pretrained);
+    # or an `assist train` checkpoint (.pt) of the same model and label set, loaded whole, to
+    # fine-tune an earlier run.
     weights: str = spec()
+
+
+@dataclass(kw_only=True)
+class CurbsConfig:
+    # Curb cache written by `assist teach --curb-teacher XML` (assist/curbs.py).
+    cache: str = spec()
+    # Teacher probability from which a pixel of an `over` class becomes curb.
+    confident: float = spec(default=0.5, range=(0.05, 1.0))
+    # Ground-truth classes the teacher's curbs may replace (where datasets put their curbs).
+    over: list[str] = spec(default=["sidewalk", "road"])
 
 
 @dataclass(kw_only=True)
@@ -118,6 +131,8 @@ class TrainConfig:
     init: InitConfig | None = spec(default=None)
     # Soft labels of a teacher beside the ground truth (knowledge distillation).
     distill: DistillConfig | None = spec(default=None)
+    # Real curbs from a curb teacher, on the real photos whose labels have none.
+    curbs: CurbsConfig | None = spec(default=None)
     # fp32, or bf16 autocast for the forward pass (the loss and the optimiser stay fp32);
     # auto: bf16 where the CPU computes it natively (AMX or AVX512-BF16), else fp32.
     precision: str = spec(default="fp32", choices=("fp32", "bf16", "auto"))
@@ -171,9 +186,15 @@ class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
     ground truth leaves unlabelled take the teacher's class where it is confident."""
 
     def __init__(
-        self, mix: Mixture, cfg: TrainConfig, ignore: int, teacher: TeacherCache | None = None
+        self,
+        mix: Mixture,
+        cfg: TrainConfig,
+        ignore: int,
+        teacher: TeacherCache | None = None,
+        curbs: CurbCache | None = None,
     ) -> None:
         self.mix, self.cfg, self.ignore, self.teacher = mix, cfg, ignore, teacher
+        self.curbs = curbs
         self.epoch = 0
         self.mean = np.asarray(MEAN, np.float32) * 255
         self.std = np.asarray(STD, np.float32) * 255
@@ -183,6 +204,8 @@ class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, ...]:
         rgb, lab = self.mix.load(i)
+        if self.curbs is not None:
+            lab = self.curbs.apply(*self.mix.index[i], lab)
         soft = None if self.teacher is None else self.teacher.load(*self.mix.index[i])
         rng = np.random.default_rng([self.cfg.seed, self.epoch, i])
         c = self.cfg
@@ -371,7 +394,19 @@ def train(
         if cfg.distill is not None
         else None
     )
-    data = TrainSet(mix, cfg, labels.ignore_index, teacher)
+    curbs = (
+        CurbCache.open(
+            Path(cfg.curbs.cache),
+            cfg.train,
+            train_sets,
+            labels,
+            cfg.curbs.over,
+            cfg.curbs.confident,
+        )
+        if cfg.curbs is not None
+        else None
+    )
+    data = TrainSet(mix, cfg, labels.ignore_index, teacher, curbs)
     sampler = (
         DistributedSampler(data, num_replicas=world, rank=rank, shuffle=True, seed=cfg.seed)
         if world > 1
@@ -382,9 +417,7 @@ def train(
     )
     model = create_model(cfg.model, n)
     if cfg.init is not None and not (resume and (out / "last.pt").exists()):
-        from assist.models.pretrained import load_pretrained
-
-        fresh = load_pretrained(model, cfg.init.weights, labels)
+        fresh = _init(model, cfg, labels)
         if main and progress:
             print(
                 f"started from {cfg.init.weights}"
@@ -543,6 +576,24 @@ def train(
     if world > 1:
         dist.destroy_process_group()
     return history[-1] if history else {}
+
+
+def _init(model: nn.Module, cfg: TrainConfig, labels: LabelSet) -> list[str]:
+    """Load `init.weights` into `model`; the classes whose classifier rows start fresh."""
+    assert cfg.init is not None
+    path = Path(cfg.init.weights)
+    if path.suffix != ".pt":
+        from assist.models.pretrained import load_pretrained
+
+        return load_pretrained(model, path, labels)
+    ck = load_checkpoint(path)
+    if ck.meta.model != cfg.model or ck.meta.label_set.name != labels.name:
+        raise ConfigError(
+            f"init.weights: {path} is a {ck.meta.model} checkpoint for label set "
+            f"'{ck.meta.label_set.name}'; the recipe trains {cfg.model} for '{labels.name}'"
+        )
+    model.load_state_dict(ck.model.state_dict())
+    return []
 
 
 def load_config(path: Path | str) -> TrainConfig:

@@ -63,10 +63,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         errors = (*errors, StudioError)
     if args.command in ("train", "teach"):
+        from assist.curbs import CurbTeacherError
         from assist.models.pretrained import PretrainedError
         from assist.teach import TeacherError
 
-        errors = (*errors, PretrainedError, TeacherError)
+        errors = (*errors, PretrainedError, TeacherError, CurbTeacherError)
     try:
         check_out(getattr(args, "out", None))
         return fn(args)

@@ -6,6 +6,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from app.cli.common import count_arg, quiet_argument, ranged_arg, size_arg, threads_arg
 from devices.schema import ConfigError
@@ -37,6 +38,8 @@ def cmd_teach(args: argparse.Namespace) -> int:
     if cfg.synthetic is not None:
         prepare_synthetic(cfg.synthetic, progress=not args.quiet)
     datasets = [open_source(s, labels) for s in cfg.train]
+    if args.curb_teacher:
+        return _teach_curbs(args, cfg, datasets)
     out = Path(args.out or (cfg.distill.cache if cfg.distill else ""))
     if not str(out) or str(out) == ".":
         raise ConfigError(f"{args.config}: no distill.cache in the recipe; give --out DIR")
@@ -66,6 +69,19 @@ def cmd_teach(args: argparse.Namespace) -> int:
         f"wrote soft labels of {n} images ({info['teacher_model']} at "
         f"{info['teacher_input'][0]}x{info['teacher_input'][1]}, 1/{args.stride} resolution) to {out}"
     )
+    return 0
+
+
+def _teach_curbs(args: argparse.Namespace, cfg: Any, datasets: list[Any]) -> int:
+    from assist.curbs import CurbTeacher, teach_curbs
+
+    out = Path(args.out or (cfg.curbs.cache if cfg.curbs else ""))
+    if not str(out) or str(out) == ".":
+        raise ConfigError(f"{args.config}: no curbs.cache in the recipe; give --out DIR")
+    teacher = CurbTeacher(Path(args.curb_teacher), threads=args.threads)
+    info = teach_curbs(cfg.train, datasets, teacher, out, progress=not args.quiet)
+    n = sum(s["images"] for s in info["sources"] if s["taught"])
+    print(f"wrote the curb teacher's curbs of {n} real photos to {out}")
     return 0
 
 
@@ -181,11 +197,19 @@ def register_teach(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "teach",
         help="label a recipe's training images with a teacher model (soft labels, cached)",
         description="Run a teacher over every training image of a recipe and cache its soft "
-        "labels for distillation (the recipe's `distill:` block). Resumes an interrupted run.",
+        "labels for distillation (the recipe's `distill:` block), or (--curb-teacher) a curb "
+        "teacher over its real photos for the recipe's `curbs:` block. Resumes an interrupted "
+        "run.",
     )
     p.add_argument("--config", required=True, help="training recipe YAML whose images to label")
-    p.add_argument("--teacher", required=True, help="teacher: ONNX model or checkpoint (.pt)")
-    p.add_argument("--out", help="cache folder [the recipe's distill.cache]")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--teacher", help="teacher: ONNX model or checkpoint (.pt)")
+    who.add_argument(
+        "--curb-teacher",
+        help="curb teacher: OpenVINO .xml of road-segmentation-adas-0001 (../shared/weights/), "
+        "run on the recipe's real photos (needs the curbteacher extra)",
+    )
+    p.add_argument("--out", help="cache folder [the recipe's distill.cache or curbs.cache]")
     p.add_argument(
         "--size", type=size_arg, help="teacher input WIDTHxHEIGHT for a checkpoint [its own]"
     )
