@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -111,7 +112,7 @@ def teach_curbs(
             path = folder / f"{k:06d}.png"
             if not path.exists():
                 rgb, _ = datasets[si].load(k)
-                prob = np.clip(teacher(rgb) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+                prob = probability_u8(teacher, rgb)
                 tmp = folder / f".{k:06d}.tmp.png"
                 if not cv2.imwrite(str(tmp), prob):
                     raise CurbTeacherError(f"{tmp}: cannot write the curb cache")
@@ -131,6 +132,30 @@ def relabel_curbs(
     sure = (prob >= round(confident * 255)) & np.isin(labels, over_ids)
     out = labels.copy()
     out[sure] = curb_id
+    return out
+
+
+def curb_labeller(
+    xml: Path,
+    labels: LabelSet,
+    over: tuple[str, ...] = ("sidewalk", "road"),
+    confident: float = 0.5,
+) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """(rgb, labels) -> labels with the curb teacher's curbs, as training relabels them (for
+    `assist eval --curb-teacher`: curb IoU on real photos measured against the teacher)."""
+    teacher = CurbTeacher(xml)
+    ids = {c.name: c.id for c in labels.classes}
+    over_ids = [ids[n] for n in over]
+
+    def label(rgb: np.ndarray, lab: np.ndarray) -> np.ndarray:
+        return relabel_curbs(lab, probability_u8(teacher, rgb), ids["curb"], over_ids, confident)
+
+    return label
+
+
+def probability_u8(teacher: Any, rgb: np.ndarray) -> np.ndarray:
+    """The teacher's curb probability as uint8 (x 255), as the cache stores it."""
+    out: np.ndarray = np.clip(teacher(rgb) * 255.0 + 0.5, 0, 255).astype(np.uint8)
     return out
 
 

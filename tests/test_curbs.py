@@ -188,3 +188,16 @@ def test_the_real_curb_teacher_finds_a_curb_edge() -> None:
     prob = CurbTeacher(TEACHER, threads=1)(rgb)
     assert prob.shape == rgb.shape[:2] and prob.min() >= 0.0 and prob.max() <= 1.0
     assert 0.0005 < float((prob > 0.5).mean()) < 0.1  # a thin band, not nothing, not everything
+
+
+def test_eval_s_curb_labeller_relabels_as_training_does() -> None:
+    pytest.importorskip("openvino", reason="the curbteacher extra (openvino) is not installed")
+    if not TEACHER.is_file():
+        pytest.skip(f"{TEACHER} is absent (../shared not mounted)")
+    from assist.curbs import curb_labeller
+
+    rgb = np.zeros((72, 96, 3), np.uint8)
+    rgb[36:] = 120  # a flat grey ground
+    lab = np.full((72, 96), IDS["sidewalk"], np.uint8)
+    out = curb_labeller(TEACHER, LABELS)(rgb, lab)
+    assert out.shape == lab.shape and set(np.unique(out)) <= {IDS["sidewalk"], IDS["curb"]}

@@ -62,7 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from app.studio.serve import StudioError
 
         errors = (*errors, StudioError)
-    if args.command in ("train", "teach"):
+    if args.command in ("train", "teach", "eval"):
         from assist.curbs import CurbTeacherError
         from assist.models.pretrained import PretrainedError
         from assist.teach import TeacherError

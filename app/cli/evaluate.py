@@ -43,8 +43,9 @@ def _model_methods(paths: list[str], threads: int | None) -> list[Method]:
     return methods
 
 
-def _data_samples(spec: str, labels: LabelSet) -> Iterator[Sample]:
-    """KIND:ROOT[:SPLIT] -> evaluation samples in `labels` (walks keep depth and intrinsics)."""
+def _data_samples(spec: str, labels: LabelSet, curbs: Any = None) -> Iterator[Sample]:
+    """KIND:ROOT[:SPLIT] -> evaluation samples in `labels` (walks keep depth and intrinsics);
+    with `curbs` (a curb teacher) real photos' labels get its curbs (assist/curbs.py)."""
     from assist.data.datasets import SourceConfig, WalkDataset, open_source
     from assist.eval.evaluate import Sample
 
@@ -70,6 +71,8 @@ def _data_samples(spec: str, labels: LabelSet) -> Iterator[Sample]:
     else:
         for k in range(len(ds)):
             rgb, lab = ds.load(k)
+            if curbs is not None:
+                lab = curbs(rgb, lab)
             yield Sample(rgb, lab)
 
 
@@ -105,10 +108,10 @@ def _eval_robustness(m: Method, data: list[str], labels: LabelSet) -> list[dict[
     return rows
 
 
-def _eval_data(m: Method, spec: str, labels: LabelSet) -> dict[str, Any]:
+def _eval_data(m: Method, spec: str, labels: LabelSet, curbs: Any = None) -> dict[str, Any]:
     from assist.eval.evaluate import evaluate
 
-    s = evaluate(m, _data_samples(spec, labels), labels).summary()
+    s = evaluate(m, _data_samples(spec, labels, curbs), labels).summary()
     line = f"{m.name} on {spec}: {s['frames']} images, tPA {s['tPA']}"
     if "mIoU" in s:
         line += f", traversable IoU {s['traversable_IoU']}, mIoU {s['mIoU']}, mPA {s['mPA']}"
@@ -146,13 +149,19 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if not methods:
         raise ConfigError("give --model FILE and/or --method ransac|freespace")
     labels = load_label_set("assist")
+    curbs = None
+    if args.curb_teacher:
+        from assist.curbs import curb_labeller
+
+        curbs = curb_labeller(Path(args.curb_teacher), labels)
+    tag = " (curb teacher's curbs)" if curbs is not None else ""
     report: dict[str, Any] = {}
     for m in methods:
         if args.suite == "robustness":
             report[m.name] = _eval_robustness(m, args.data, labels)
             continue
         for spec in args.data:
-            report[f"{m.name} on {spec}"] = _eval_data(m, spec, labels)
+            report[f"{m.name} on {spec}{tag}"] = _eval_data(m, spec, labels, curbs)
     if args.suite == "data" and len(args.data) > 1:
         _across_sources(methods, report)
     if args.json:
@@ -191,6 +200,11 @@ def register_eval(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     )
     p.add_argument(
         "--out", default="assist-out/study", help="paper: report folder [assist-out/study]"
+    )
+    p.add_argument(
+        "--curb-teacher",
+        help="data: real photos' labels get the curb teacher's curbs (an OpenVINO .xml; the "
+        "curbteacher extra), as training relabels them, so curb IoU is measured against it",
     )
     p.add_argument("--json", help="data/robustness: write the metrics as JSON")
     p.add_argument("--threads", type=threads_arg, help="onnxruntime threads [all cores]")
