@@ -135,31 +135,7 @@ def run(
         finally:
             timer.cancel()
         cues = [json.loads(line) for line in (Path(tmp) / "cues.jsonl").read_text().splitlines()]
-    lost = [c for c in cues if c["kind"] == "lost"]
-    rows: list[dict[str, Any]] = []
-    claimed: set[int] = set()
-    for f in faults:
-        if f.started is None:
-            rows.append({"kind": f.kind, "at_s": f.at_s, "injected": False})
-            continue
-        start = f.started - loop.t_start
-        end = start + (STALL_S if f.kind == "camera" else HANG_S)
-        hit = next((k for k, c in enumerate(lost) if start <= c["t_s"] <= end + RECOVERY_S), None)
-        row: dict[str, Any] = {"kind": f.kind, "at_s": round(start, 3), "injected": True}
-        if hit is None:
-            row["announced"] = False
-        else:
-            claimed.update(k for k, c in enumerate(lost) if start <= c["t_s"] <= end + RECOVERY_S)
-            c = lost[hit]
-            want = "camera lost" if f.kind == "camera" else "vision stopped"
-            row.update(
-                announced=True,
-                delay_ms=round(1000.0 * (c["t_s"] - start), 1),
-                text=c["text"],
-                named_right=c["text"].startswith(want),
-            )
-        rows.append(row)
-    false = [c for k, c in enumerate(lost) if k not in claimed]
+    rows, false = _score(faults, [c for c in cues if c["kind"] == "lost"], loop.t_start)
 
     def delays(kind: str) -> list[float]:
         return [r["delay_ms"] for r in rows if r["kind"] == kind and r.get("announced")]
@@ -190,6 +166,37 @@ def run(
         "no false alarm": not false and out["faults_missed"] == 0 and not out["faults_misnamed"],
     }
     return out
+
+
+def _score(
+    faults: list[Fault], lost: list[dict[str, Any]], t_start: float
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Each fault's row (injected, announced, delay, named right) and the `lost` cues that
+    no fault explains (false alarms)."""
+    rows: list[dict[str, Any]] = []
+    claimed: set[int] = set()
+    for f in faults:
+        if f.started is None:
+            rows.append({"kind": f.kind, "at_s": f.at_s, "injected": False})
+            continue
+        start = f.started - t_start
+        end = start + (STALL_S if f.kind == "camera" else HANG_S) + RECOVERY_S
+        mine = [k for k, c in enumerate(lost) if start <= c["t_s"] <= end]
+        row: dict[str, Any] = {"kind": f.kind, "at_s": round(start, 3), "injected": True}
+        if not mine:
+            row["announced"] = False
+        else:
+            claimed.update(mine)
+            c = lost[mine[0]]
+            want = "camera lost" if f.kind == "camera" else "vision stopped"
+            row.update(
+                announced=True,
+                delay_ms=round(1000.0 * (c["t_s"] - start), 1),
+                text=c["text"],
+                named_right=c["text"].startswith(want),
+            )
+        rows.append(row)
+    return rows, [c for k, c in enumerate(lost) if k not in claimed]
 
 
 def report(res: dict[str, Any]) -> str:
