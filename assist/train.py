@@ -183,7 +183,9 @@ class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
 
     With a teacher cache each sample also carries the teacher's soft labels (float32 KxHxW,
     all zero where the teacher saw nothing), and ground truth stays where it exists: pixels the
-    ground truth leaves unlabelled take the teacher's class where it is confident."""
+    ground truth leaves unlabelled take the teacher's class where it is confident. With a curb
+    cache the real photos' labels first get the curb teacher's curbs (assist/curbs.py), before
+    augmentation, so both move together."""
 
     def __init__(
         self,
