@@ -96,6 +96,32 @@ def load_checkpoint(path: Path | str) -> Checkpoint:
     return Checkpoint(model=model.eval(), meta=meta, state=raw.get("state", {}))
 
 
+@dataclass(frozen=True)
+class Parity:
+    max_diff: float  # largest |onnxruntime - torch| of any logit
+    scale: float  # the logits' range (at least 1)
+    agree: float  # share of pixels whose class agrees
+    outside: float  # share of logits outside rtol 1e-3 / atol 1e-5 (reported, not judged)
+    ok: bool
+
+
+def parity(ref: np.ndarray, got: np.ndarray) -> Parity:
+    """Whether an export's logits (`got`, NxKxHxW) match torch's (`ref`): no logit off by more
+    than 0.01 % of the logits' range (float32 sums over a deep network differ near zero
+    crossings, where an element-wise relative tolerance means nothing; an export bug is off by
+    whole percent), and every pixel's class the same wherever its two best classes are further
+    apart than twice that (a tie within the tolerance may fall either way)."""
+    scale = max(1.0, float(np.abs(ref).max()))
+    tol = 1e-4 * scale
+    err = float(np.abs(got - ref).max())
+    same = got.argmax(1) == ref.argmax(1)
+    top2 = np.sort(ref, axis=1)[:, -2:]
+    decided = top2[:, 1] - top2[:, 0] > 2 * tol
+    outside = float((np.abs(got - ref) > 1e-5 + 1e-3 * np.abs(ref)).mean())
+    ok = bool(same[decided].all()) and err <= tol
+    return Parity(err, scale, float(same.mean()), outside, ok)
+
+
 def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int = OPSET) -> Path:
     """Export at the metadata's input size (NCHW float32 `image` -> `logits`), metadata inside."""
     import onnx

@@ -202,3 +202,18 @@ def test_metadata_that_contradicts_the_graph_is_refused_at_load(tmp_path) -> Non
         match=r"size.onnx: the graph's input is \[1, 3, 48, 64\], its metadata says 1x3x240x320",
     ):
         Segmenter(tmp_path / "size.onnx")
+
+
+def test_export_parity_forgives_a_tie_but_not_a_decided_flip() -> None:
+    from assist.export import parity
+
+    ref = np.zeros((1, 3, 2, 2), np.float32)
+    ref[0, 0] = 5.0  # class 0 wins by 5 everywhere...
+    ref[0, 1, 0, 0] = 5.0 - 1e-5  # ...but at one pixel classes 0 and 1 tie within tolerance
+    got = ref.copy()
+    got[0, 1, 0, 0] += 2e-5  # the tie falls the other way: not an export bug
+    assert parity(ref, got).ok and parity(ref, got).agree == 0.75
+    flipped = ref.copy()
+    flipped[0, 2, 1, 1] = 6.0  # a decided pixel changes class: a bug
+    assert not parity(ref, flipped).ok
+    assert not parity(ref, ref + 0.01).ok  # off by more than 0.01 % of the range

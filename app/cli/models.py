@@ -105,7 +105,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     import numpy as np
     import torch
 
-    from assist.export import export_onnx, load_checkpoint, quantize_int8
+    from assist.export import export_onnx, load_checkpoint, parity, quantize_int8
     from assist.runtime import Segmenter
 
     ckpt = load_checkpoint(args.checkpoint)
@@ -118,14 +118,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         ref = ckpt.model(torch.from_numpy(x)).numpy()
     seg = Segmenter(out)
     got = seg.logits(x)
-    err = float(np.abs(got - ref).max())
-    # Pass: every pixel's class agrees and no logit is off by more than 0.01 % of the logits'
-    # range (float32 sums over a deep network differ near zero crossings, where an element-wise
-    # relative tolerance means nothing; an export bug is off by whole percent).
-    scale = max(1.0, float(np.abs(ref).max()))
-    agree = float((got.argmax(1) == ref.argmax(1)).mean())
-    outside = float((np.abs(got - ref) > 1e-5 + 1e-3 * np.abs(ref)).mean())
-    ok = agree == 1.0 and err <= 1e-4 * scale
+    p = parity(ref, got)
+    err, scale, agree, outside, ok = p.max_diff, p.scale, p.agree, p.outside, p.ok
     print(
         f"wrote {out}: {meta.model}, {meta.width}x{meta.height}, {len(meta.label_set.classes)} classes "
         f"({meta.label_set.name}); onnxruntime vs torch: max |diff| {err:.2e} ({err / scale:.1e} of the "
