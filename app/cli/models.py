@@ -118,8 +118,14 @@ def cmd_export(args: argparse.Namespace) -> int:
         ref = ckpt.model(torch.from_numpy(x)).numpy()
     seg = Segmenter(out)
     got = seg.logits(x)
-    p = parity(ref, got)
-    err, scale, agree, outside, ok = p.max_diff, p.scale, p.agree, p.outside, p.ok
+    check = parity(ref, got)
+    err, scale, agree, outside, ok = (
+        check.max_diff,
+        check.scale,
+        check.agree,
+        check.outside,
+        check.ok,
+    )
     print(
         f"wrote {out}: {meta.model}, {meta.width}x{meta.height}, {len(meta.label_set.classes)} classes "
         f"({meta.label_set.name}); onnxruntime vs torch: max |diff| {err:.2e} ({err / scale:.1e} of the "
