@@ -18,7 +18,6 @@ on the run-time path.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 from collections.abc import Callable
@@ -31,6 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from assist.data.datasets import Dataset, SourceConfig
+from assist.teach import check_cache_fits, read_cache_info, source_key
 from devices.labels import LabelSet
 
 CACHE_FORMAT = "assist-curb-teacher/1"
@@ -76,12 +76,6 @@ class CurbTeacher:
         return cv2.resize(prob, (rgb.shape[1], rgb.shape[0]), interpolation=cv2.INTER_LINEAR)
 
 
-def _key(src: SourceConfig) -> dict[str, Any]:
-    d = dataclasses.asdict(src)
-    d.pop("weight", None)  # weights change the mixture, not the images
-    return d
-
-
 def teach_curbs(
     sources: list[SourceConfig],
     datasets: list[Dataset],
@@ -97,7 +91,7 @@ def teach_curbs(
         "format": CACHE_FORMAT,
         "teacher": str(getattr(teacher, "path", type(teacher).__name__)),
         "sources": [
-            {**_key(s), "images": len(d), "taught": i in taught}
+            {**source_key(s), "images": len(d), "taught": i in taught}
             for i, (s, d) in enumerate(zip(sources, datasets, strict=True))
         ],
         "complete": False,
@@ -178,30 +172,11 @@ class CurbCache:
         confident: float,
     ) -> CurbCache:
         """Check the cache fits these sources and is complete."""
-        info_path = root / "cache.json"
-        if not info_path.is_file():
-            raise CurbTeacherError(
-                f"{info_path}: no curb cache; make it with `assist teach --curb-teacher XML`"
-            )
-        try:
-            info = json.loads(info_path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise CurbTeacherError(f"{info_path}: unreadable ({exc})") from None
-        if info.get("format") != CACHE_FORMAT:
-            raise CurbTeacherError(
-                f"{info_path}: format {info.get('format')!r}, expected {CACHE_FORMAT!r}"
-            )
-        want = [{**_key(s), "images": len(d)} for s, d in zip(sources, datasets, strict=True)]
+        make = "assist teach --curb-teacher XML"
+        info = read_cache_info(root, CACHE_FORMAT, CurbTeacherError, "curb cache", make)
+        want = [{**source_key(s), "images": len(d)} for s, d in zip(sources, datasets, strict=True)]
         have = [{k: v for k, v in s.items() if k != "taught"} for s in info.get("sources", [])]
-        if have != want:
-            raise CurbTeacherError(
-                f"{info_path}: made for other training sources; run `assist teach "
-                "--curb-teacher XML` again for this recipe"
-            )
-        if not info.get("complete"):
-            raise CurbTeacherError(
-                f"{info_path}: incomplete; resume it with `assist teach --curb-teacher XML`"
-            )
+        check_cache_fits(root, have, want, bool(info.get("complete")), CurbTeacherError, make)
         names = {c.name: c.id for c in labels.classes}
         missing = [n for n in ["curb", *over] if n not in names]
         if missing:

@@ -40,10 +40,41 @@ class TeacherError(ValueError):
     """A teacher cache is missing, incomplete or made for other sources."""
 
 
-def _source_key(src: SourceConfig) -> dict[str, Any]:
+def source_key(src: SourceConfig) -> dict[str, Any]:
+    """A training source as a cache records it (its weight changes the mixture, not the images)."""
     d = dataclasses.asdict(src)
-    d.pop("weight", None)  # weights change the mixture, not the images
+    d.pop("weight", None)
     return d
+
+
+def read_cache_info(
+    root: Path, fmt: str, error: type[ValueError], what: str, make: str
+) -> dict[str, Any]:
+    """A label cache's cache.json (`what`: "teacher cache"; `make`: the command that makes it),
+    checked for its format."""
+    info_path = root / "cache.json"
+    if not info_path.is_file():
+        raise error(f"{info_path}: no {what}; make it with `{make}`")
+    try:
+        info: dict[str, Any] = json.loads(info_path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise error(f"{info_path}: unreadable ({exc})") from None
+    if info.get("format") != fmt:
+        raise error(f"{info_path}: format {info.get('format')!r}, expected {fmt!r}")
+    return info
+
+
+def check_cache_fits(
+    root: Path, have: Any, want: Any, complete: bool, error: type[ValueError], make: str
+) -> None:
+    """The cache was made for these sources (`have` == `want`) and finished."""
+    if have != want:
+        raise error(
+            f"{root / 'cache.json'}: made for other training sources; run `{make}` again for "
+            "this recipe"
+        )
+    if not complete:
+        raise error(f"{root / 'cache.json'}: incomplete; resume it with `{make}`")
 
 
 def merge_labels(labels: np.ndarray, soft: np.ndarray, ignore: int, confident: float) -> np.ndarray:
@@ -69,30 +100,21 @@ class TeacherCache:
     ) -> TeacherCache:
         """Check the cache fits these sources and label set, and is complete."""
         info_path = root / "cache.json"
-        if not info_path.is_file():
-            raise TeacherError(f"{info_path}: no teacher cache; make it with `assist teach`")
-        try:
-            info = json.loads(info_path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise TeacherError(f"{info_path}: unreadable ({exc})") from None
-        if info.get("format") != CACHE_FORMAT:
-            raise TeacherError(
-                f"{info_path}: format {info.get('format')!r}, expected {CACHE_FORMAT!r}"
-            )
+        info = read_cache_info(root, CACHE_FORMAT, TeacherError, "teacher cache", "assist teach")
         if info.get("label_set") != labels.name or info.get("classes") != len(labels.classes):
             raise TeacherError(
                 f"{info_path}: made for label set {info.get('label_set')!r} ({info.get('classes')} classes), "
                 f"the recipe uses {labels.name!r} ({len(labels.classes)})"
             )
-        want = [
-            {**_source_key(s), "images": len(d)} for s, d in zip(sources, datasets, strict=True)
-        ]
-        if info.get("sources") != want:
-            raise TeacherError(
-                f"{info_path}: made for other training sources; run `assist teach` again for this recipe"
-            )
-        if not info.get("complete"):
-            raise TeacherError(f"{info_path}: incomplete; resume it with `assist teach`")
+        want = [{**source_key(s), "images": len(d)} for s, d in zip(sources, datasets, strict=True)]
+        check_cache_fits(
+            root,
+            info.get("sources"),
+            want,
+            bool(info.get("complete")),
+            TeacherError,
+            "assist teach",
+        )
         return cls(root=root, confident=float(info["confident"]), classes=int(info["classes"]))
 
     def load(self, source: int, index: int) -> np.ndarray:
@@ -147,7 +169,7 @@ def teach(
         "temperature": temperature,
         "confident": confident,
         "sources": [
-            {**_source_key(s), "images": len(d)} for s, d in zip(sources, datasets, strict=True)
+            {**source_key(s), "images": len(d)} for s, d in zip(sources, datasets, strict=True)
         ],
         "complete": False,
     }
