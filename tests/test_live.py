@@ -380,7 +380,8 @@ def test_capture_stamps_stay_bounded_when_depth_checks_outrun_the_model() -> Non
         stamps.note(k, float(k))
         if k % 5 == 0:
             stamps.note(k, float(k))  # the full plan of a frame already checked
-    assert len(stamps) == 512 and stamps.oldest() == 2000 - 512
+    assert len(stamps) == 512 and stamps.get(2000 - 512) is not None  # the latest 512 kept
+    assert stamps.get(2000 - 513) is None
     assert stamps.get(1999) == 1999.0 and stamps.get(3) is None
 
 

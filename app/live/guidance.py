@@ -66,9 +66,6 @@ class Stamps:
     def __len__(self) -> int:
         return len(self._cap_of)
 
-    def oldest(self) -> int:
-        return next(iter(self._cap_of))
-
 
 class Guidance:
     """What the walker is told, frame by frame and tick by tick."""
@@ -103,7 +100,7 @@ class Guidance:
         self.last_index = -1  # the latest planned frame
         self.last_good_wall: float | None = None  # when the last usable scene came (clock)
         self.last_good_t = 0.0  # and its session time
-        self.last_plane: tuple[Plane | None, float] | None = None  # its ground plane, and when
+        self.last_plane: Plane | None = None  # its ground plane
         self.caption, self.caption_until = "", -1.0
         self.stamps = Stamps(report.lock)  # frame index -> capture stamp (recent frames)
         self._tick_cues: set[int] = set()  # cues the watchdog made, with no frame of their own
@@ -134,7 +131,7 @@ class Guidance:
         new = self.guide.schedule(t, f.index, scene, why or LOST)
         if scene is not None and scene.ok:
             self.last_good_wall, self.last_good_t = now, t
-            self.last_plane = (scene.plane, now)
+            self.last_plane = scene.plane
         # sounds go out now: at the frame's time for --fast replay, else the wall's
         t_out = t if o.fast else self.session_now()
         for c in new:
@@ -181,13 +178,11 @@ class Guidance:
     def depth_check(self, job: Job, now: float) -> None:
         """Depth-only hazards of a new frame (newer than the last fully planned one) against
         the last ground plane, if that is recent."""
-        if self.last_plane is None:
-            return
-        plane, plane_wall = self.last_plane
+        plane, since = self.last_plane, self.last_good_wall
         f = job.frame
-        if f is None or job.cap is None or plane is None or f.index <= self.last_index:
+        if plane is None or since is None or f is None or job.cap is None:
             return
-        if now - plane_wall > self.config.depth_plane_max_age_s:
+        if f.index <= self.last_index or now - since > self.config.depth_plane_max_age_s:
             return
         f = self.guide.gravity.apply(f)
         counts = self.report.counts
