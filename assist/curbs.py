@@ -18,8 +18,6 @@ on the run-time path.
 
 from __future__ import annotations
 
-import json
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,10 +25,9 @@ from typing import Any
 
 import cv2
 import numpy as np
-from tqdm import tqdm
 
 from assist.data.datasets import Dataset, SourceConfig
-from assist.teach import check_cache_fits, read_cache_info, source_key
+from assist.teach import check_cache_fits, fill_cache, read_cache_info, source_key
 from devices.labels import LabelSet
 
 CACHE_FORMAT = "assist-curb-teacher/1"
@@ -96,26 +93,22 @@ def teach_curbs(
         ],
         "complete": False,
     }
-    (out / "cache.json").write_text(json.dumps(info, indent=1))
-    total = sum(len(datasets[i]) for i in taught)
-    bar = tqdm(total=total, desc="curb teacher", unit="image", disable=not progress)
-    for si in taught:
-        folder = out / str(si)
-        folder.mkdir(exist_ok=True)
-        for k in range(len(datasets[si])):
-            path = folder / f"{k:06d}.png"
-            if not path.exists():
-                rgb, _ = datasets[si].load(k)
-                prob = probability_u8(teacher, rgb)
-                tmp = folder / f".{k:06d}.tmp.png"
-                if not cv2.imwrite(str(tmp), prob):
-                    raise CurbTeacherError(f"{tmp}: cannot write the curb cache")
-                os.replace(tmp, path)
-            bar.update(1)
-    bar.close()
-    info["complete"] = True
-    (out / "cache.json").write_text(json.dumps(info, indent=1))
-    return info
+
+    def save(path: Path, prob: np.ndarray) -> None:
+        if not cv2.imwrite(str(path), prob):
+            raise CurbTeacherError(f"{path}: cannot write the curb cache")
+
+    return fill_cache(
+        out,
+        info,
+        datasets,
+        taught,
+        ".png",
+        lambda rgb, _labels: probability_u8(teacher, rgb),
+        save,
+        "curb teacher",
+        progress,
+    )
 
 
 def relabel_curbs(

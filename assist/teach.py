@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -136,6 +137,42 @@ def soft_labels(
     return out
 
 
+def fill_cache(
+    out: Path,
+    info: dict[str, Any],
+    datasets: list[Dataset],
+    sources: Iterable[int],
+    suffix: str,
+    label: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    save: Callable[[Path, np.ndarray], None],
+    desc: str,
+    progress: bool,
+) -> dict[str, Any]:
+    """Fill (or resume) a label cache: cache.json marked incomplete, then `out/<source>/<k>
+    <suffix>` = `label(rgb, labels)` for every image of `sources` without one yet, each written
+    by `save` to a temporary name and renamed into place (an interrupted run resumes where it
+    stopped), then cache.json complete. Returns cache.json's content."""
+    (out / "cache.json").write_text(json.dumps(info, indent=1))
+    chosen = list(sources)
+    bar = tqdm(
+        total=sum(len(datasets[i]) for i in chosen), desc=desc, unit="image", disable=not progress
+    )
+    for si in chosen:
+        folder = out / str(si)
+        folder.mkdir(exist_ok=True)
+        for k in range(len(datasets[si])):
+            path = folder / f"{k:06d}{suffix}"
+            if not path.exists():
+                tmp = folder / f".{k:06d}.tmp{suffix}"
+                save(tmp, label(*datasets[si].load(k)))
+                os.replace(tmp, path)
+            bar.update(1)
+    bar.close()
+    info["complete"] = True
+    (out / "cache.json").write_text(json.dumps(info, indent=1))
+    return info
+
+
 def teach(
     sources: list[SourceConfig],
     datasets: list[Dataset],
@@ -173,25 +210,14 @@ def teach(
         ],
         "complete": False,
     }
-    (out / "cache.json").write_text(json.dumps(info, indent=1))
-    total = sum(len(d) for d in datasets)
-    bar = tqdm(total=total, desc="teacher", unit="image", disable=not progress)
-    for si, ds in enumerate(datasets):
-        folder = out / str(si)
-        folder.mkdir(exist_ok=True)
-        for k in range(len(ds)):
-            path = folder / f"{k:06d}.npy"
-            if not path.exists():
-                rgb, lab = ds.load(k)
-                h, w = lab.shape
-                soft = soft_labels(
-                    seg, rgb, (max(1, w // stride), max(1, h // stride)), temperature
-                )
-                tmp = folder / f".{k:06d}.tmp.npy"
-                np.save(tmp, soft)
-                os.replace(tmp, path)
-            bar.update(1)
-    bar.close()
-    info["complete"] = True
-    (out / "cache.json").write_text(json.dumps(info, indent=1))
-    return info
+
+    def label(rgb: np.ndarray, lab: np.ndarray) -> np.ndarray:
+        h, w = lab.shape
+        return soft_labels(seg, rgb, (max(1, w // stride), max(1, h // stride)), temperature)
+
+    def save(path: Path, soft: np.ndarray) -> None:
+        np.save(path, soft)
+
+    return fill_cache(
+        out, info, datasets, range(len(datasets)), ".npy", label, save, "teacher", progress
+    )

@@ -192,12 +192,23 @@ def test_the_real_curb_teacher_finds_a_curb_edge() -> None:
 
 def test_eval_s_curb_labeller_relabels_as_training_does() -> None:
     pytest.importorskip("openvino", reason="the curbteacher extra (openvino) is not installed")
-    if not TEACHER.is_file():
-        pytest.skip(f"{TEACHER} is absent (../shared not mounted)")
-    from assist.curbs import curb_labeller
+    camvid = Path("../shared/data/camvid")
+    if not TEACHER.is_file() or not (camvid / "val.txt").is_file():
+        pytest.skip(f"{TEACHER} or {camvid} is absent (../shared not mounted)")
+    from assist.curbs import CurbTeacher, curb_labeller, probability_u8
 
-    rgb = np.zeros((72, 96, 3), np.uint8)
-    rgb[36:] = 120  # a flat grey ground
-    lab = np.full((72, 96), IDS["sidewalk"], np.uint8)
+    ds = open_source(SourceConfig(kind="camvid", root=str(camvid), split="val"), LABELS)
+    rgb, lab = ds.load(0)
     out = curb_labeller(TEACHER, LABELS)(rgb, lab)
-    assert out.shape == lab.shape and set(np.unique(out)) <= {IDS["sidewalk"], IDS["curb"]}
+    changed = out != lab
+    assert changed.any()  # a street photo has curbs the labels fold into the sidewalk
+    assert (out[changed] == IDS["curb"]).all()  # and curb is all that changes...
+    assert np.isin(lab[changed], [IDS["sidewalk"], IDS["road"]]).all()  # ...where they were
+    want = relabel_curbs(
+        lab,
+        probability_u8(CurbTeacher(TEACHER), rgb),
+        IDS["curb"],
+        [IDS["sidewalk"], IDS["road"]],
+        0.5,
+    )
+    assert (out == want).all()  # the rule training uses, at the recipe's default confidence
