@@ -15,6 +15,7 @@ import logging
 import threading
 from array import array
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import IO, Any
 
 from app.bench.stats import percentiles
@@ -64,7 +65,7 @@ class Stages:
 
 @dataclass
 class RunResult:
-    out: Any  # the run folder (Path)
+    out: Path  # the run folder
     cues: list[Cue]
     summary: dict[str, Any]
     notices: list[str] = field(default_factory=list)
