@@ -35,22 +35,42 @@ from tests.fakes.live import truth_seg
 WALK = Walk.open(SAMPLE_WALK)
 
 
+class StoppingClock(ManualClock):
+    """A ManualClock that stops the run (sets `stop`) at its n-th wait, if n is given."""
+
+    def __init__(self, stop: threading.Event, after: int | None) -> None:
+        super().__init__()
+        self.stop, self.after = stop, after
+
+    def wait(self, event: threading.Event, seconds: float) -> bool:
+        if self.after is not None and len(self.waits) + 1 >= self.after:
+            self.stop.set()
+        return super().wait(event, seconds)
+
+
+class KeptReport(Report):
+    """A Report that also keeps each event as "level source: message"."""
+
+    def __init__(self, clock: ManualClock) -> None:
+        super().__init__(clock)
+        self.kept: list[str] = []
+
+    def event(self, level: str, source: str, message: str) -> None:
+        self.kept.append(f"{level} {source}: {message}")
+        super().event(level, source, message)
+
+
 class Rig:
     """The shared parts every stage is given, on a manual clock."""
 
-    def __init__(self, **config: Any) -> None:
-        self.clock = ManualClock()
-        self.config = LiveConfig(**config)
-        self.report = Report(self.clock)
+    def __init__(self, stop_after_waits: int | None = None, **config: Any) -> None:
         self.stop = threading.Event()
+        self.clock = StoppingClock(self.stop, stop_after_waits)
+        self.config = LiveConfig(**config)
+        self.report = KeptReport(self.clock)
+        self.events = self.report.kept
         self.watch = Watchdog(self.config.watchdog)
         self.sup = Supervisor(self.config, self.clock, self.report, self.stop)
-        self.events: list[str] = []
-        event = self.report.event
-        self.report.event = lambda level, source, msg: (  # type: ignore[method-assign]
-            self.events.append(f"{level} {source}: {msg}"),
-            event(level, source, msg),
-        )[-1]
 
     def ctx(self) -> StageContext:
         return StageContext(
@@ -233,10 +253,9 @@ def test_capture_skips_corrupt_frames_and_reopens_after_a_disconnect() -> None:
 
 
 def test_a_disconnect_marks_the_camera_down_for_the_watchdog() -> None:
-    rig = Rig()
+    rig = Rig(stop_after_waits=1)  # the walk ends at the first backoff wait
     shared: dict[str, Any] = {"script": ["lost"], "stays_lost": True}
     cap, _ = _capture(rig, shared)
-    rig.clock.wait = lambda event, s: (rig.stop.set(), True)[1]  # type: ignore[method-assign]
     cap.run(0)
     assert "error camera: read failed (device disconnected); reopening" in rig.events
     assert str(rig.watch.camera_down).startswith("CameraError")  # then "no device" on reopen
