@@ -33,7 +33,7 @@ from devices.camera import Camera
 from feedback.audio import SpeechUnavailable, speech
 from feedback.planner import warm_up as warm_up_planner
 from feedback.profile import FeedbackProfile
-from feedback.scheduler import LOST, direction_words
+from feedback.scheduler import LOST, Cue, direction_words
 
 
 class LiveLoop:
@@ -113,7 +113,7 @@ class LiveLoop:
     def _tick(self, g: Guidance, channels: Channels, job: Job | None, bar: tqdm) -> None:
         now = self.clock.now()
         o, report = self.o, self.report
-        new: list[Any] = []
+        new: list[Cue] = []
         if job is not None:
             try:
                 new = g.frame(job, now, self.watch)
@@ -215,7 +215,7 @@ class LiveLoop:
         return RunResult(o.out, self.cues, summary, report.notices)
 
     @property
-    def cues(self) -> list[Any]:
+    def cues(self) -> list[Cue]:
         return self.guidance.cues if self.guidance is not None else []
 
     def stop(self) -> None:
