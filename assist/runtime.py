@@ -247,10 +247,11 @@ class Segmenter:
         logits = self.logits(self.preprocess(rgb))[0]
         small = class_argmax(logits)
         h, w = rgb.shape[:2]
-        classes = (
+        classes: np.ndarray = np.asarray(
             cv2.resize(small, (w, h), interpolation=cv2.INTER_NEAREST)
             if small.shape != (h, w)
-            else small
+            else small,
+            dtype=np.uint8,
         )
         conf = None
         if self.want_confidence:
