@@ -15,6 +15,7 @@ to a live device at its time (`assist run --haptics serial:PORT` or `--haptics b
 from __future__ import annotations
 
 import contextlib
+import functools
 import heapq
 import json
 import threading
@@ -22,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import IO, Any, Protocol
 
+from devices.clock import Clock
 from devices.recovery import BACKOFF_S, Backoff
 from feedback.scheduler import Cue
 
@@ -115,7 +117,8 @@ class TimedSink:
     due while it is down are dropped (stale vibration is worse than none); the caller announces
     it. With `reopen` (a function that opens the device again), this thread retries after
     `backoff_s` (the last wait repeating) and, once it succeeds, is healthy again (`reopened`
-    counts it). `close()` closes the device when it has a `close()`.
+    counts it). `close()` closes the device when it has a `close()`. Its thread waits through
+    `clock` (the live loop's; the wall by default), whose time `now_s()` must follow.
     """
 
     def __init__(
@@ -124,8 +127,10 @@ class TimedSink:
         now_s: Callable[[], float],
         reopen: Callable[[], Sink] | None = None,
         backoff_s: tuple[float, ...] = BACKOFF_S,
+        clock: Clock | None = None,
     ) -> None:
         self.device = device
+        self.clock = clock or Clock()
         self.now_s = now_s
         self.reopen = reopen
         self.backoff_s = backoff_s
@@ -139,9 +144,9 @@ class TimedSink:
         self._heap: list[tuple[float, int, Pulse]] = []
         self._seq = 0
         self._wake = threading.Condition()
+        self._changes = 0  # sends, reopens and the close, for a waiting thread to see
         self._stop_at: float | None = None  # set by close(): send nothing due after this
-        self._thread = threading.Thread(target=self._run, name="haptics", daemon=True)
-        self._thread.start()
+        self._thread = self.clock.spawn(self._run, "haptics")
 
     def healthy(self) -> bool:
         return self.error is None
@@ -150,7 +155,15 @@ class TimedSink:
         with self._wake:
             heapq.heappush(self._heap, (pulse.t_s, self._seq, pulse))
             self._seq += 1
-            self._wake.notify()
+            self._changed()
+
+    def _changed(self) -> None:
+        """With `_wake` held: wake the thread to look again."""
+        self._changes += 1
+        self._wake.notify()
+
+    def _changed_since(self, seen: int) -> bool:
+        return self._changes != seen
 
     def _run(self) -> None:
         while True:
@@ -171,7 +184,11 @@ class TimedSink:
                         due if due is not None else float("inf"),
                         self._retry.retry_at if retry else float("inf"),
                     )
-                    self._wake.wait(None if wake == float("inf") else max(0.001, wake - now))
+                    self.clock.wait_cond(
+                        self._wake,
+                        functools.partial(self._changed_since, self._changes),
+                        None if wake == float("inf") else max(0.001, wake - now),
+                    )
             if self.error is not None:
                 if pulse is None:
                     self._try_reopen()
@@ -203,14 +220,15 @@ class TimedSink:
             now = self.now_s()
             self._heap = [item for item in self._heap if item[0] >= now]  # nothing stale
             heapq.heapify(self._heap)
+            self._changed()
 
     def close(self, drain_s: float = 1.0) -> None:
         """Stop once the pulses due within `drain_s` are sent (the last cue's pattern ends),
         at once for a failed device; then close the device."""
         with self._wake:
             self._stop_at = self.now_s() + (drain_s if self.error is None else 0.0)
-            self._wake.notify()
-        self._thread.join(drain_s + 1.0)
+            self._changed()
+        self.clock.join(self._thread, drain_s + 1.0)
         if not self._thread.is_alive():
             _close_quietly(self.device)
 

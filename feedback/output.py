@@ -116,9 +116,13 @@ class LiveOutput:
 
 
 def open_live_output(
-    volume_db: float = -12.0, device: int | str | None = None, sd: ModuleType | None = None
+    volume_db: float = -12.0,
+    device: int | str | None = None,
+    sd: ModuleType | None = None,
+    clock: Callable[[], float] = time.monotonic,
 ) -> tuple[LiveOutput | None, str | None]:
-    """A started live output, or (None, a one-line notice saying why there is none)."""
+    """A started live output, or (None, a one-line notice saying why there is none); `clock`
+    times its stall check (the live loop passes its own)."""
     try:
         sd = sd or _sounddevice()
     except (ImportError, OSError) as exc:
@@ -132,7 +136,7 @@ def open_live_output(
         sd.query_devices(device, kind="output")
     except (sd.PortAudioError, ValueError):
         return None, "no live audio: no audio output device found; audio goes to the WAV file only"
-    out = LiveOutput(volume_db, device, sd)
+    out = LiveOutput(volume_db, device, sd, clock)
     try:
         out.open()
     except sd.PortAudioError as exc:

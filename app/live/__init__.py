@@ -27,17 +27,19 @@ Threads joined by bounded queues (`queues.DropQueue`), one module per stage:
   faults, times the stages and writes `latency.json`; an output file that cannot be written
   stops that output only.
 
-`config.LiveConfig` holds every limit and `config.Clock` the time, both injectable through
-`RunOptions`: each stage's rules are tested on a `ManualClock`. Outputs in the run folder:
+`config.LiveConfig` holds every limit and a `devices.clock.Clock` the time, both injectable
+through `RunOptions`: each stage's rules are tested on a `ManualClock`, and the whole threaded
+loop under injected faults on a `SimClock` (simulated time, no waiting on the wall). Outputs in the run folder:
 `cues.jsonl`, `audio.wav`, `overlay.mp4`, `latency.json`, `events.jsonl` (and `haptics.jsonl`,
 `walk/`).
 """
 
-from app.live.config import Clock, LiveConfig, ManualClock, RunOptions
+from app.live.config import LiveConfig, RunOptions
 from app.live.guidance import RGB_ONLY_NOTICE
 from app.live.loop import LiveLoop
 from app.live.queues import DropQueue, Job
 from app.live.report import RunResult, format_summary
+from devices.clock import Clock, ManualClock, SimClock
 
 __all__ = [
     "RGB_ONLY_NOTICE",
@@ -49,5 +51,6 @@ __all__ = [
     "ManualClock",
     "RunOptions",
     "RunResult",
+    "SimClock",
     "format_summary",
 ]

@@ -1,14 +1,13 @@
 """What one live run is given: its options (`RunOptions`), its limits (`LiveConfig`), its clock.
 
 Every time limit of the loop lives in `LiveConfig`, so a test or a benchmark sets the limits it
-needs instead of patching module constants. Every stage reads the time from one `Clock`, so the
-stages' rules are tested by driving a `ManualClock` instead of waiting for the wall.
+needs instead of patching module constants. Every stage reads the time from one `Clock` and
+waits through it (`devices/clock.py`), so the stages' rules are tested by driving a
+`ManualClock`, and the threaded loop runs on a `SimClock` instead of waiting for the wall.
 """
 
 from __future__ import annotations
 
-import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +15,7 @@ from types import ModuleType
 from typing import Any
 
 from app.live.watchdog import WatchdogLimits
+from devices.clock import Clock
 from devices.recovery import BACKOFF_S
 from devices.walk import CameraInfo
 from feedback.haptics import Sink
@@ -56,38 +56,6 @@ class LiveConfig:
             "segment()": self.model_stuck_s,
             "load": self.load_stuck_s,
         }[call]
-
-
-class Clock:
-    """The loop's time: `time.perf_counter` seconds, and waits on the wall."""
-
-    def now(self) -> float:
-        return time.perf_counter()
-
-    def wait(self, event: threading.Event, seconds: float) -> bool:
-        """Wait up to `seconds` or until `event` is set; whether it is set."""
-        return event.wait(seconds)
-
-
-class ManualClock(Clock):
-    """A clock that moves only when told (`advance`), and whose waits pass at once: a stage's
-    rules run on it in microseconds, the waits it asked for recorded in `waits`."""
-
-    def __init__(self, t0: float = 1000.0) -> None:
-        self.t = t0
-        self.waits: list[float] = []
-
-    def now(self) -> float:
-        return self.t
-
-    def advance(self, seconds: float) -> float:
-        self.t += seconds
-        return self.t
-
-    def wait(self, event: threading.Event, seconds: float) -> bool:
-        self.waits.append(seconds)
-        self.t += seconds
-        return event.is_set()
 
 
 @dataclass

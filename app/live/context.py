@@ -6,10 +6,11 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
-from app.live.config import Clock, LiveConfig
+from app.live.config import LiveConfig
 from app.live.report import Report
 from app.live.supervisor import Supervisor
 from app.live.watchdog import Watchdog
+from devices.clock import Clock
 
 
 @dataclass(frozen=True)

@@ -23,13 +23,14 @@ from typing import IO, Any
 
 import numpy as np
 
-from app.live.config import Clock, RunOptions
+from app.live.config import RunOptions
 from app.live.health import Channels
 from app.live.queues import DropQueue, Job
 from app.live.report import Report
 from app.live.supervisor import Supervisor
 from app.live.watchdog import Watchdog
 from assist.ground import Plane
+from devices.clock import Clock
 from devices.frame import Frame, Intrinsics
 from feedback.guide import Guide, RoleMasks
 from feedback.planner import DepthNoise, Scene, depth_hazards, ground_depth

@@ -124,7 +124,7 @@ class Channels:
         self.recorded = RecordingSink()
         self.timed: TimedSink | None = None
         if p.modalities.haptics and o.haptics is not None and not o.fast:
-            self.timed = TimedSink(o.haptics, now_s, reopen=o.haptics_reopen)
+            self.timed = TimedSink(o.haptics, now_s, reopen=o.haptics_reopen, clock=o.clock)
         elif p.modalities.haptics:
             why = "--fast replay" if o.fast else "no --haptics device given"
             report.notice(f"no live vibration ({why}): pulses go to haptics.jsonl only")
@@ -195,7 +195,7 @@ class Channels:
             self.speaker = SpeechThread(renderer)
 
     def _open_card(self) -> LiveOutput | None:
-        live, notice = open_live_output(self.p.volume_db, sd=self.o.sd)
+        live, notice = open_live_output(self.p.volume_db, sd=self.o.sd, clock=self.o.clock.now)
         if notice:
             self.report.notice(f"{notice} ({self.o.out / 'audio.wav'})")
         return live

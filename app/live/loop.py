@@ -51,11 +51,14 @@ class LiveLoop:
         cfg = opts.config
         self.stop_event = threading.Event()
         depth = 2 if opts.fast else 1
-        self.seg_q: DropQueue[Job] = DropQueue(depth)
-        self.fb_q: DropQueue[Job] = DropQueue(depth)
-        self.out_q: DropQueue[OverlayItem] = DropQueue(32)
-        self.depth_q: DropQueue[Job] = DropQueue(1)  # new frames, for their depth-only check
-        self.repeats: DropQueue[int] = DropQueue(4)  # "say that again" presses not yet served
+        clock = self.clock
+        self.seg_q: DropQueue[Job] = DropQueue(depth, clock)
+        self.fb_q: DropQueue[Job] = DropQueue(depth, clock)
+        self.out_q: DropQueue[OverlayItem] = DropQueue(32, clock)
+        # new frames, for their depth-only check
+        self.depth_q: DropQueue[Job] = DropQueue(1, clock)
+        # "say that again" presses not yet served
+        self.repeats: DropQueue[int] = DropQueue(4, clock)
         self.report = Report(self.clock)
         # when the camera and the model last delivered, and why either is down
         self.watch = Watchdog(cfg.watchdog, fast=opts.fast)
@@ -175,6 +178,11 @@ class LiveLoop:
     # -- run -------------------------------------------------------------------------------
 
     def run(self) -> RunResult:
+        """Run the walk; the calling thread is one of the clock's threads meanwhile."""
+        with self.clock.member():
+            return self._run()
+
+    def _run(self) -> RunResult:
         o = self.o
         report = self.report
         o.out.mkdir(parents=True, exist_ok=True)
@@ -189,21 +197,19 @@ class LiveLoop:
         self._say_fixed_phrases()
         report.t_start = self.clock.now()
         cpu0 = time.process_time()
-        outputs = threading.Thread(
-            target=self.sup.guard(self.outputs.run, "outputs"), name="outputs", daemon=True
-        )
         if o.repeat_input is not None:
+            # not one of the clock's threads: it blocks on the terminal, outside the clock
             threading.Thread(target=self._read_repeats, name="repeat", daemon=True).start()
         self.sup.start("camera")
         self.sup.start("model")
-        outputs.start()
+        outputs = self.clock.spawn(self.sup.guard(self.outputs.run, "outputs"), "outputs")
         try:
             self.sup.guard(self._feedback, "feedback")()
         except KeyboardInterrupt:
             report.event("info", "run", "interrupted (Ctrl-C)")
         finally:
             self.stop_event.set()
-            outputs.join(10.0)
+            self.clock.join(outputs, 10.0)
             self.sup.join(10.0)
         report.cpu_s["process"] = time.process_time() - cpu0
         summary = self._summary(self.clock.now() - report.t_start)

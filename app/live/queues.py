@@ -7,6 +7,7 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+from devices.clock import Clock
 from devices.frame import Frame
 
 T = TypeVar("T")
@@ -15,13 +16,16 @@ T = TypeVar("T")
 class DropQueue(Generic[T]):
     """A bounded FIFO whose `put` never blocks: when full it drops the oldest item (counted).
 
-    `put_wait` instead waits for room (lossless; for `--fast` replay, which has no glass).
+    `put_wait` instead waits for room (lossless; for `--fast` replay, which has no glass). Waits
+    go through `clock` (the loop's), so on a simulated clock they cost no wall time.
     """
 
-    def __init__(self, maxsize: int) -> None:
+    def __init__(self, maxsize: int, clock: Clock | None = None) -> None:
         self.maxsize = maxsize
+        self.clock = clock or Clock()
         self._items: collections.deque[T] = collections.deque()
         self._cv = threading.Condition()
+        self._woken = 0  # wake() calls, so a waiting get sees one
         self.dropped = 0
 
     def put(self, item: T) -> None:
@@ -35,6 +39,7 @@ class DropQueue(Generic[T]):
     def wake(self) -> None:
         """Wake a waiting `get` now (it returns None if there is still nothing)."""
         with self._cv:
+            self._woken += 1
             self._cv.notify_all()
 
     def put_wait(self, item: T, stop: threading.Event) -> bool:
@@ -42,15 +47,20 @@ class DropQueue(Generic[T]):
             while len(self._items) >= self.maxsize:
                 if stop.is_set():
                     return False
-                self._cv.wait(0.05)
+                self.clock.wait_cond(
+                    self._cv, lambda: len(self._items) < self.maxsize or stop.is_set(), 0.05
+                )
             self._items.append(item)
             self._cv.notify_all()
             return True
 
     def get(self, timeout_s: float) -> T | None:
         with self._cv:
-            if not self._items:
-                self._cv.wait(timeout_s)
+            if not self._items and timeout_s > 0:
+                woken = self._woken
+                self.clock.wait_cond(
+                    self._cv, lambda: bool(self._items) or self._woken != woken, timeout_s
+                )
             if not self._items:
                 return None
             item = self._items.popleft()

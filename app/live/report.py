@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from app.bench.stats import percentiles
-from app.live.config import Clock
+from devices.clock import Clock
 from feedback.scheduler import Cue
 
 log = logging.getLogger("assist.run")

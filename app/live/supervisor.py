@@ -22,8 +22,9 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from app.live.config import Clock, LiveConfig
+from app.live.config import LiveConfig
 from app.live.report import Report
+from devices.clock import Clock
 
 
 @dataclass(frozen=True)
@@ -140,16 +141,15 @@ class Supervisor:
         """A thread of the stage's current generation."""
         body, name, _ = self._bodies[stage]
         gen = self.gen[stage]
-        th = threading.Thread(target=self.guard(lambda: body(gen), name), name=name, daemon=True)
+        th = self.clock.spawn(self.guard(lambda: body(gen), name), name)
         self.threads[stage].append(th)
-        th.start()
 
     def join(self, timeout_s: float = 10.0) -> None:
         """Wait for each stage's current thread; an abandoned one may stay blocked, so it gets
         only a moment."""
         for threads in self.threads.values():
             for th in threads:
-                th.join(timeout_s if th is threads[-1] else 0.1)
+                self.clock.join(th, timeout_s if th is threads[-1] else 0.1)
 
     def guard(self, fn: Callable[[], None], name: str) -> Callable[[], None]:
         """A thread body that logs an unexpected exception and stops the run cleanly; its CPU
