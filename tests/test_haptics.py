@@ -1,9 +1,11 @@
 import io
 import json
 import time
+from typing import Any
 
 import pytest
 
+from devices.clock import Clock, SimClock
 from feedback.haptics import (
     BeltSink,
     Pulse,
@@ -79,73 +81,88 @@ def test_profile_try_writes_haptics_for_a_haptic_profile(tmp_path, small_walk) -
 
 
 class StampedSink:
-    """Records when each pulse reaches the device."""
+    """Records when (on `clock`) each pulse reaches the device."""
 
-    def __init__(self, fail_after: int | None = None) -> None:
+    def __init__(self, clock: Clock, fail_after: int | None = None) -> None:
+        self.clock = clock
         self.got: list[tuple[float, Pulse]] = []
         self.fail_after = fail_after
 
     def send(self, pulse: Pulse) -> None:
         if self.fail_after is not None and len(self.got) >= self.fail_after:
             raise OSError("device reports readiness to read but returned no data")
-        self.got.append((time.perf_counter(), pulse))
+        self.got.append((self.clock.now(), pulse))
+
+
+def timed(clock: SimClock, dev: Any, **kw: Any) -> TimedSink:
+    """A TimedSink on `clock`, its session time counted from now."""
+    t0 = clock.now()
+    return TimedSink(dev, lambda: clock.now() - t0, clock=clock, **kw)
 
 
 def test_timed_sink_sends_each_pulse_at_its_time_in_order() -> None:
-    t0 = time.perf_counter()
-    dev = StampedSink()
-    sink = TimedSink(dev, lambda: time.perf_counter() - t0)
-    cue = Cue(0.1, 0, "dropoff", 0.0, 2.0, "drop-off ahead", 1)  # three pulses, 0.14 s apart
-    for p in reversed(pulses_for(cue, 8, 0.8)):  # out of order on purpose
-        sink.send(p)
-    time.sleep(0.6)
-    sink.close()
+    clock = SimClock()
+    t0 = clock.now()
+    dev = StampedSink(clock)
+    with clock.member():
+        sink = timed(clock, dev)
+        cue = Cue(0.1, 0, "dropoff", 0.0, 2.0, "drop-off ahead", 1)  # three pulses, 0.14 s apart
+        for p in reversed(pulses_for(cue, 8, 0.8)):  # out of order on purpose
+            sink.send(p)
+        clock.sleep(0.6)
+        sink.close()
     assert [p.t_s for _, p in dev.got] == sorted(p.t_s for p in pulses_for(cue, 8, 0.8))
     for sent_at, p in dev.got:
-        assert sent_at - t0 >= p.t_s - 0.003  # never early
-    assert sink.healthy() and sink.sent == 3
+        assert sent_at - t0 == pytest.approx(p.t_s, abs=0.002)  # at its time, never early
+    assert sink.healthy() and sink.sent == 3 and clock.stalls == 0
 
 
 def test_timed_sink_marks_a_failing_device_and_drops_the_rest() -> None:
-    dev = StampedSink(fail_after=1)
-    sink = TimedSink(dev, time.perf_counter)
-    now = time.perf_counter()
-    for k in range(3):
-        sink.send(Pulse(now + 0.01 * k, 0, 1.0, 0.1))
-    time.sleep(0.2)
-    sink.close()
+    clock = SimClock()
+    dev = StampedSink(clock, fail_after=1)
+    with clock.member():
+        sink = timed(clock, dev)
+        for k in range(3):
+            sink.send(Pulse(0.01 * k, 0, 1.0, 0.1))
+        clock.sleep(0.2)
+        sink.close()
     assert not sink.healthy() and "returned no data" in (sink.error or "")
-    assert len(dev.got) == 1
+    assert len(dev.got) == 1 and clock.stalls == 0
 
 
 def test_timed_sink_reopens_a_lost_device_with_backoff_and_goes_on() -> None:
-    t0 = time.perf_counter()
-    first = StampedSink(fail_after=1)
+    clock = SimClock()
+    t0 = clock.now()
+    first = StampedSink(clock, fail_after=1)
     opened: list[StampedSink] = []
     tries: list[float] = []
 
     def reopen() -> StampedSink:
-        tries.append(time.perf_counter() - t0)
+        tries.append(clock.now() - t0)
         if len(tries) < 3:  # still unplugged twice
             raise OSError("could not open port /dev/ttyACM0: No such file or directory")
-        opened.append(StampedSink())
+        opened.append(StampedSink(clock))
         return opened[-1]
 
-    sink = TimedSink(first, lambda: time.perf_counter() - t0, reopen, backoff_s=(0.05, 0.1))
-    sink.send(Pulse(0.0, 0, 1.0, 0.1))
-    sink.send(Pulse(0.01, 1, 1.0, 0.1))  # fails: the device is gone
-    sink.send(Pulse(0.03, 2, 1.0, 0.1))  # due while down: dropped
-    deadline = time.perf_counter() + 2.0
-    while not (sink.healthy() and opened) and time.perf_counter() < deadline:
-        time.sleep(0.01)
-    assert sink.healthy() and sink.lost == 1 and sink.reopened == 1
-    assert len(tries) == 3 and "No such file" in sink.reopen_errors[0]
-    assert tries[1] - tries[0] >= 0.09 and tries[2] - tries[1] >= 0.09  # backoff, last repeating
-    now = time.perf_counter() - t0
-    sink.send(Pulse(now + 0.01, 3, 1.0, 0.1))
-    sink.close()
+    with clock.member():
+        sink = timed(clock, first, reopen=reopen, backoff_s=(0.05, 0.1))
+        sink.send(Pulse(0.0, 0, 1.0, 0.1))
+        sink.send(Pulse(0.01, 1, 1.0, 0.1))  # fails: the device is gone
+        sink.send(Pulse(0.03, 2, 1.0, 0.1))  # due while down: dropped
+        for _ in range(200):
+            if sink.healthy() and opened:
+                break
+            clock.sleep(0.01)
+        assert sink.healthy() and sink.lost == 1 and sink.reopened == 1
+        assert len(tries) == 3 and "No such file" in sink.reopen_errors[0]
+        # the backoff's waits exactly, the last one repeating
+        assert tries[1] - tries[0] == pytest.approx(0.1, abs=1e-6)
+        assert tries[2] - tries[1] == pytest.approx(0.1, abs=1e-6)
+        sink.send(Pulse(clock.now() - t0 + 0.01, 3, 1.0, 0.1))
+        sink.close()
     assert [p.motor for _, p in first.got] == [0]
     assert [p.motor for _, p in opened[0].got] == [3]  # nothing stale replayed
+    assert clock.stalls == 0
 
 
 def test_timed_sink_closes_the_device_it_drove() -> None:
@@ -167,11 +184,15 @@ def test_open_haptics_names_what_it_expected() -> None:
 
 
 def test_closing_finishes_the_last_pattern_but_not_later_ones() -> None:
-    t0 = time.perf_counter()
-    dev = StampedSink()
-    sink = TimedSink(dev, lambda: time.perf_counter() - t0)
-    sink.send(Pulse(0.3, 1, 1.0, 0.1))  # due within the drain
-    sink.send(Pulse(5.0, 2, 1.0, 0.1))  # long after: dropped
-    sink.close(drain_s=0.5)
+    clock = SimClock()
+    t0 = clock.now()
+    dev = StampedSink(clock)
+    with clock.member():
+        sink = timed(clock, dev)
+        sink.send(Pulse(0.3, 1, 1.0, 0.1))  # due within the drain
+        sink.send(Pulse(5.0, 2, 1.0, 0.1))  # long after: dropped
+        sink.close(drain_s=0.5)
     assert [p.motor for _, p in dev.got] == [1]
-    assert time.perf_counter() - t0 < 1.5
+    assert dev.got[0][0] - t0 == pytest.approx(0.3, abs=0.002)
+    assert clock.now() - t0 == pytest.approx(0.3, abs=0.002)  # closed once the last was sent
+    assert clock.stalls == 0

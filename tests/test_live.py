@@ -1,10 +1,16 @@
 """The live loop under injected faults: each yields the right cue and the loop goes on.
 
-The camera is a faithful fake of a live one: it serves the bundled sample walk by wall time
-(the frame for "now", sleeping until the next), so a stall or a disconnect loses frames and a
-reconnect continues from the present. The segmenter reads the walk's ground-truth labels (fast
-and exact), so these tests exercise the loop, not the model; `test_assist_run_*` runs the real
-model end to end.
+The camera is a faithful fake of a live one: it serves the bundled sample walk by the loop's
+time (the frame for "now", sleeping until the next), so a stall or a disconnect loses frames
+and a reconnect continues from the present. The segmenter reads the walk's ground-truth labels
+(fast and exact), so these tests exercise the loop, not the model; `test_assist_run_*` runs the
+real model end to end, on the wall.
+
+The threaded runs go on a `SimClock`: every thread of the loop, the fakes' paces, stalls and
+hangs, the sound card's callbacks and the vibration device's pulses are simulated time, so a
+run lasts as long as its computing (no waiting), a deadline of "within 500 ms" is the loop's
+own time however busy the machine is, and every run asserts that no thread blocked outside
+the clock (`stalls == 0`).
 """
 
 from __future__ import annotations
@@ -12,7 +18,6 @@ from __future__ import annotations
 import json
 import os
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +25,7 @@ import numpy as np
 import pytest
 
 from app.cli import SAMPLE_WALK, main
-from app.live import DropQueue, LiveConfig, LiveLoop, RunOptions
+from app.live import Clock, DropQueue, LiveConfig, LiveLoop, RunOptions, SimClock
 from app.live.guidance import Stamps
 from devices.walk import Walk
 from feedback.profile import load_feedback_profile
@@ -38,9 +43,11 @@ def run_with_faults(
     haptics_reopen: Any = None,
     repeat_input: Any = None,
     config: LiveConfig | None = None,
+    clock: SimClock | None = None,
     **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
-    shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), **faults}
+    clock = clock or SimClock()
+    shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), "clock": clock, **faults}
     fps = shared["walk"].meta.fps
     opts = RunOptions(
         out=tmp_path / "run",
@@ -55,22 +62,35 @@ def run_with_faults(
         haptics_reopen=haptics_reopen,
         repeat_input=repeat_input,
         config=config or LiveConfig(),
+        clock=clock,
     )
     loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
-    # a loop that never recovers would wait for its frames for good: end it, let asserts fail
-    deadline = threading.Timer(seconds + 15.0, loop.stop)
-    deadline.start()
-    shared["t0"] = time.perf_counter()
-    try:
-        res = loop.run()
-    finally:
-        deadline.cancel()
-    # session time is wall time since the loop started: put fault times on that clock
+    shared["t0"] = clock.now()
+    res = run_until(loop, clock, seconds + 15.0)
+    assert clock.stalls == 0  # no thread of the loop blocked outside its clock
+    # session time is the clock's time since the loop started: put fault times on it
     shift = shared["t0"] - loop.t_start
     cues = [json.loads(line) for line in (opts.out / "cues.jsonl").read_text().splitlines()]
     for c in cues:
         c["fault_s"] = c["t_s"] - shift
     return res.summary, cues, shared
+
+
+def run_until(loop: LiveLoop, clock: SimClock, limit_s: float) -> Any:
+    """`loop.run()`, stopped after `limit_s` of the clock: a loop that never recovers would
+    wait for its frames for good; this ends it and lets the asserts fail."""
+    done = threading.Event()
+
+    def deadline() -> None:  # outside the clock's threads: it never holds time back
+        if not clock.wait(done, limit_s):
+            loop.stop()
+
+    with clock.member():  # before the deadline's first wait: time waits for the loop to start
+        threading.Thread(target=deadline, daemon=True).start()
+        try:
+            return loop.run()
+        finally:
+            done.set()
 
 
 def _first(cues: list[dict[str, Any]], kind: str, after_s: float = 0.0) -> dict[str, Any]:
@@ -121,19 +141,16 @@ def test_a_camera_stall_says_lost_within_500_ms(tmp_path: Path) -> None:
 
 
 def test_a_lost_audio_device_is_announced_and_reopened(tmp_path: Path) -> None:
-    sd = FakeSoundDevice()
-    shared_sd: dict[str, Any] = {}
-
-    def unplug_later() -> None:
-        time.sleep(1.0)
-        shared_sd["at"] = time.perf_counter()
-        sd.streams[0].unplug(finish=True)
-
-    threading.Thread(target=unplug_later, daemon=True).start()
-    summary, cues, _ = run_with_faults(tmp_path, seconds=3.0, sd=sd)
+    clock = SimClock()
+    sd = FakeSoundDevice(clock=clock, unplug_after_s=1.0)
+    summary, cues, shared = run_with_faults(tmp_path, seconds=3.0, sd=sd, clock=clock)
     texts = [c["text"] for c in cues]
     assert "audio lost" in texts and "audio back" in texts
     assert texts.index("audio lost") < texts.index("audio back")
+    unplugged = sd.streams[0].unplugged_at
+    assert unplugged is not None
+    lost = next(c for c in cues if c["text"] == "audio lost")
+    assert 0.0 <= lost["fault_s"] - (unplugged - shared["t0"]) <= 0.5  # said within 500 ms
     assert summary["faults"]["audio_lost"] == 1 and summary["audio"]["live"]
     assert len(sd.streams) >= 2  # reopened
     assert np.abs(sd.streams[-1].signal()).max(initial=0) > 0  # and sound again after
@@ -170,22 +187,6 @@ def test_show_without_a_display_says_so_and_runs_on(tmp_path: Path, monkeypatch)
     assert summary["frames_processed"] > 5
 
 
-@pytest.mark.slow
-def test_the_live_benchmark_runs_and_reports_every_target(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
-    out = tmp_path / "live.json"
-    assert (
-        main(["bench", "--suite", "live", "--frames", "30", "--reps", "1", "--json", str(out)]) == 0
-    )
-    res = json.loads(out.read_text())
-    assert len(res["targets"]) == 4 and res["model_only_fps"] > 0 and res["pipeline_fps"] > 0
-    assert res["memory"]["frames"] == 30 and len(res["memory"]["rss_mb"]) >= 1
-    assert res["realtime"]["frames"] > 0  # one pass of the sample walk at its own pace
-    assert res["model_only_cpu_ms"] > 0 and res["pipeline_cpu_ms"]["segment"] > 0
-    text = capsys.readouterr().out
-    assert "CPU per frame" in text
-    assert "glass-to-cue" in text and "of model only" in text
-
-
 def test_record_keeps_the_walk_beside_the_cues(tmp_path: Path) -> None:
     out = tmp_path / "out"
     args = ["run", "--fast", "--frames", "12", "--record", "--no-video", "--out", str(out), "-q"]
@@ -198,14 +199,15 @@ def test_record_keeps_the_walk_beside_the_cues(tmp_path: Path) -> None:
 class FakeSerialPort:
     """What pyserial's Serial gives SerialSink: write(bytes); raises once 'unplugged'."""
 
-    def __init__(self, unplug_after_s: float | None = None) -> None:
+    def __init__(self, clock: Clock, unplug_after_s: float | None = None) -> None:
         self.lines: list[tuple[float, str]] = []
-        self.t0 = time.perf_counter()
+        self.clock = clock
+        self.t0 = clock.now()
         self.unplug_after_s = unplug_after_s
 
     def write(self, data: bytes) -> int:
-        now = time.perf_counter() - self.t0
-        if self.unplug_after_s is not None and now > self.unplug_after_s:
+        now = self.clock.now() - self.t0
+        if self.unplug_after_s is not None and now >= self.unplug_after_s:
             raise OSError("[Errno 5] Input/output error: '/dev/ttyACM0'")
         self.lines.append((now, data.decode("ascii")))
         return len(data)
@@ -214,9 +216,10 @@ class FakeSerialPort:
 def test_a_haptic_profile_drives_a_live_device_pulse_by_pulse(tmp_path: Path) -> None:
     from feedback.haptics import SerialSink
 
-    port = FakeSerialPort()
+    clock = SimClock()
+    port = FakeSerialPort(clock)
     summary, cues, _ = run_with_faults(
-        tmp_path, seconds=2.0, profile="haptic-only", haptics=SerialSink(port)
+        tmp_path, seconds=2.0, profile="haptic-only", haptics=SerialSink(port), clock=clock
     )
     recorded = (tmp_path / "run" / "haptics.jsonl").read_text().splitlines()
     assert cues and port.lines and len(port.lines) == len(recorded)
@@ -228,15 +231,17 @@ def test_a_haptic_profile_drives_a_live_device_pulse_by_pulse(tmp_path: Path) ->
 def test_a_lost_haptic_device_is_announced_and_the_loop_goes_on(tmp_path: Path) -> None:
     from feedback.haptics import SerialSink
 
-    port = FakeSerialPort(unplug_after_s=0.0)  # the first pulse fails
+    clock = SimClock()
+    port = FakeSerialPort(clock, unplug_after_s=0.0)  # the first pulse fails
     summary, cues, _ = run_with_faults(
-        tmp_path, seconds=1.0, profile="default", haptics=SerialSink(port)
+        tmp_path, seconds=1.0, profile="default", haptics=SerialSink(port), clock=clock
     )
     assert summary["faults"]["haptics_lost"] == 0  # default profile: haptics off, device unused
     assert any("haptics off" in n for n in summary["notices"])
-    port = FakeSerialPort(unplug_after_s=0.0)
+    clock = SimClock()
+    port = FakeSerialPort(clock, unplug_after_s=0.0)
     summary, cues, _ = run_with_faults(
-        tmp_path / "b", seconds=3.0, profile="haptic-only", haptics=SerialSink(port)
+        tmp_path / "b", seconds=3.0, profile="haptic-only", haptics=SerialSink(port), clock=clock
     )
     assert summary["faults"]["haptics_lost"] == 1
     texts = [c["text"] for c in cues]
@@ -251,17 +256,18 @@ def test_a_lost_haptic_device_is_announced_and_the_loop_goes_on(tmp_path: Path) 
 def test_a_lost_haptic_device_is_reopened_and_vibration_comes_back(tmp_path: Path) -> None:
     from feedback.haptics import SerialSink
 
+    clock = SimClock()
     ports: list[FakeSerialPort] = []
-    t0 = time.perf_counter()
+    t0 = clock.now()
 
     def reopen() -> SerialSink:
-        if time.perf_counter() - t0 < 1.0:  # unplugged for about a second
+        if clock.now() - t0 < 1.0:  # unplugged for about a second
             raise OSError("could not open port /dev/ttyACM0")
-        ports.append(FakeSerialPort())
+        ports.append(FakeSerialPort(clock))
         return SerialSink(ports[-1])
 
-    first = FakeSerialPort(unplug_after_s=0.0)
-    sd = FakeSoundDevice()
+    first = FakeSerialPort(clock, unplug_after_s=0.0)
+    sd = FakeSoundDevice(clock=clock)
     summary, cues, _ = run_with_faults(
         tmp_path,
         seconds=4.0,
@@ -269,6 +275,7 @@ def test_a_lost_haptic_device_is_reopened_and_vibration_comes_back(tmp_path: Pat
         sd=sd,
         haptics=SerialSink(first),
         haptics_reopen=reopen,
+        clock=clock,
     )
     f = summary["faults"]
     assert f["haptics_lost"] == 1 and f["haptics_reopens"] == 1
@@ -393,9 +400,14 @@ def test_a_full_disk_stops_the_recording_never_the_guidance(tmp_path: Path) -> N
     out.mkdir()
     for name in ("cues.jsonl", "events.jsonl", "audio.wav", "latency.json"):
         (out / name).symlink_to("/dev/full")
-    shared: dict[str, Any] = {"walk": Walk.open(SAMPLE_WALK), "disconnect": (1.0, 1.6)}
+    clock = SimClock()
+    shared: dict[str, Any] = {
+        "walk": Walk.open(SAMPLE_WALK),
+        "disconnect": (1.0, 1.6),
+        "clock": clock,
+    }
     fps = shared["walk"].meta.fps
-    sd = FakeSoundDevice()
+    sd = FakeSoundDevice(clock=clock)
     opts = RunOptions(
         out=out,
         profile=load_feedback_profile("default"),
@@ -404,15 +416,12 @@ def test_a_full_disk_stops_the_recording_never_the_guidance(tmp_path: Path) -> N
         sd=sd,
         fps=fps,
         progress=False,
+        clock=clock,
     )
     loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
-    deadline = threading.Timer(20.0, loop.stop)
-    deadline.start()
-    shared["t0"] = time.perf_counter()
-    try:
-        res = loop.run()
-    finally:
-        deadline.cancel()
+    shared["t0"] = clock.now()
+    res = run_until(loop, clock, 20.0)
+    assert clock.stalls == 0
     kinds = [c.kind for c in res.cues]
     assert "direction" in kinds and "lost" in kinds  # the stall was announced
     assert res.summary["frames_processed"] >= 0.6 * 3.0 * fps  # the walk went on
@@ -431,24 +440,14 @@ def test_slow_model_calls_on_a_busy_machine_raise_no_false_stop(tmp_path: Path) 
     assert "perception back" not in [c["text"] for c in cues]
 
 
-def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
-    from app.bench.watchdog import report, run
-    from app.segment import default_model
-
-    res = run(default_model(), SAMPLE_WALK, seconds=1.0, reps=1)
-    kinds = [(r["kind"], r["injected"], r.get("announced")) for r in res["faults"]]
-    assert kinds == [("camera", True, True), ("model", True, True)]
-    assert all(r["named_right"] for r in res["faults"]), res["faults"]
-    assert res["camera_delay_ms_max"] is not None and res["model_delay_ms_max"] is not None
-    assert "camera stall: 1/1 announced, 1 named right" in report(res)
-
-
 def test_the_repeat_button_says_the_last_cue_again_at_once(tmp_path: Path) -> None:
+    clock = SimClock()
+
     def presses() -> Any:
-        time.sleep(1.5)  # after the first cues
+        clock.sleep(1.5)  # after the first cues (the terminal's thread is outside the clock)
         yield "\n"
 
-    _, cues, _ = run_with_faults(tmp_path, seconds=2.5, repeat_input=presses())
+    _, cues, _ = run_with_faults(tmp_path, seconds=2.5, repeat_input=presses(), clock=clock)
     again = [k for k, c in enumerate(cues) if c["interrupt"] and c["fault_s"] >= 1.5]
     assert again and again[0] > 0, cues
     first, said = cues[again[0]], cues[again[0] - 1]  # the cue before it in the log

@@ -7,6 +7,9 @@ status)` from its own thread, one block of `blocksize` frames each blocksize/sam
 seconds, with `outdata` a float32 frames x channels array to fill; `stop()` ends the callbacks
 and calls `finished_callback`; `latency` is the output latency in seconds. `unplug()` does what
 a lost device does: callbacks stop, and with `finish=True` the stream finishes by itself.
+
+With `clock` (the live loop's) the callbacks come in that clock's time, a `SimClock`'s in the
+threaded tests; `unplug_after_s` unplugs the first stream that long after it started.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+from devices.clock import Clock
 
 
 class PortAudioError(Exception):
@@ -27,9 +32,17 @@ class FakeSoundDevice:
 
     PortAudioError = PortAudioError
 
-    def __init__(self, outputs: int = 1, refuse: bool = False) -> None:
+    def __init__(
+        self,
+        outputs: int = 1,
+        refuse: bool = False,
+        clock: Clock | None = None,
+        unplug_after_s: float | None = None,
+    ) -> None:
         self.outputs = outputs
         self.refuse = refuse
+        self.clock = clock or Clock()
+        self.unplug_after_s = unplug_after_s
         self.streams: list[FakeOutputStream] = []
 
     def query_devices(self, device: Any = None, kind: str | None = None) -> dict[str, Any]:
@@ -42,7 +55,8 @@ class FakeSoundDevice:
             raise PortAudioError(
                 "Error opening OutputStream: Device unavailable [PaErrorCode -9985]"
             )
-        s = FakeOutputStream(**kw)
+        unplug = self.unplug_after_s if not self.streams else None
+        s = FakeOutputStream(**kw, clock=self.clock, unplug_after_s=unplug)
         self.streams.append(s)
         return s
 
@@ -58,6 +72,8 @@ class FakeOutputStream:
         finished_callback: Callable[[], None] | None = None,
         device: Any = None,
         latency: Any = None,
+        clock: Clock | None = None,
+        unplug_after_s: float | None = None,
     ) -> None:
         assert dtype == "float32"
         self.samplerate, self.blocksize, self.channels = samplerate, blocksize, channels
@@ -65,25 +81,35 @@ class FakeOutputStream:
         self.latency = 2 * blocksize / samplerate
         self.played: list[np.ndarray] = []
         self.active = False
+        self.clock = clock or Clock()
+        self.unplug_after_s = unplug_after_s
+        self.unplugged_at: float | None = None  # the clock's time of an unplug_after_s
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     def start(self) -> None:
         self.active = True
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
+        self._thread = self.clock.spawn(self._run, "fake-sound-card")
 
     def _run(self) -> None:
         period = self.blocksize / self.samplerate
-        while not self._stop.wait(period):
+        t0 = self.clock.now()
+        while not self.clock.wait(self._stop, period):
+            if self.unplug_after_s is not None and self.clock.now() - t0 >= self.unplug_after_s:
+                self.unplugged_at = self.clock.now()
+                self._stop.set()
+                self.active = False
+                if self.finished_callback is not None:
+                    self.finished_callback()
+                return
             out = np.empty((self.blocksize, self.channels), np.float32)
             self.callback(out, self.blocksize, None, None)
             self.played.append(out.copy())
 
     def _end(self, finish: bool) -> None:
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self.clock.join(self._thread, None)
         self.active = False
         if finish and self.finished_callback is not None:
             self.finished_callback()

@@ -1,15 +1,17 @@
-"""Fakes for the live loop's tests: a 'live' camera over a recorded walk, paced by the wall and
-scripted to fail, and a segmenter that reads the walk's ground-truth labels (fast and exact)."""
+"""Fakes for the live loop's tests: a 'live' camera over a recorded walk, paced by the loop's
+clock and scripted to fail, and a segmenter that reads the walk's ground-truth labels (fast and
+exact). Both read the time from `shared["clock"]` (the loop's: a `SimClock` in the threaded
+tests) and wait through it, so a scripted hang or stall is simulated time, not a wall wait."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from devices.camera import Camera, CameraError
+from devices.clock import Clock
 from devices.frame import Frame, FrameError
 from devices.labels import load_label_set
 from devices.walk import Walk
@@ -27,30 +29,32 @@ class LiveFake(Camera):
         s = self.s
         s["opens"] = s.get("opens", 0) + 1
         self.nth = s["opens"]
-        now = time.perf_counter() - s["t0"]
+        clock = _clock(s)
+        now = clock.now() - s["t0"]
         a, b = s.get("disconnect", (1e9, 1e9))
         if a <= now < b:
             raise CameraError("fake: no device (unplugged)")
         if now >= s.get("open_hang", 1e9) and self.nth == 2:
-            s["release"].wait(30.0)  # a wedged USB device: this open never returns
+            clock.wait(s["release"], 30.0)  # a wedged USB device: this open never returns
 
     def read(self) -> Frame:
         s = self.s
         walk: Walk = s["walk"]
         period = 1.0 / walk.meta.fps
         k = s.get("next", 0)
+        clock = _clock(s)
         due = s["t0"] + k * period
-        time.sleep(max(0.0, due - time.perf_counter()))
-        now = time.perf_counter() - s["t0"]
+        clock.sleep(due - clock.now())
+        now = clock.now() - s["t0"]
         s["next"] = k + 1
         a, b = s.get("disconnect", (1e9, 1e9))
         if a <= now < b:
             raise CameraError("fake: device disconnected")
         a, b = s.get("stall", (1e9, 1e9))
         if a <= now < b:
-            time.sleep(b - now)  # read blocks, as a stalled USB camera does
+            clock.sleep(b - now)  # read blocks, as a stalled USB camera does
         if now >= s.get("hang", 1e9) and (self.nth == 1 or s.get("hang_all")):
-            s["release"].wait(30.0)  # a hung SDK call: this camera object never returns
+            clock.wait(s["release"], 30.0)  # a hung SDK call: this camera never returns
         if k in s.get("corrupt", ()):
             raise FrameError("fake: truncated frame buffer")
         f = walk.frame(k % len(walk))
@@ -86,24 +90,30 @@ class TruthSegmenter:
         shared["loads"] = shared.get("loads", 0) + 1
         self.nth = shared["loads"]
         if self.nth == 2 and shared.get("load_hang"):
-            shared["release"].wait(30.0)  # the accelerator still hung: loading never returns
+            _clock(shared).wait(shared["release"], 30.0)  # the accelerator still hung
 
     def warm_up(self) -> None:
         self.s["warm_ups"] = self.s.get("warm_ups", 0) + 1
 
     def segment(self, frame: Frame) -> TruthSeg:
-        time.sleep(self.s.get("model_s", 0.0))  # a model slower than the camera
+        clock = _clock(self.s)
+        clock.sleep(self.s.get("model_s", 0.0))  # a model slower than the camera
         self.s["calls"] = self.s.get("calls", 0) + 1
         every, spike_s = self.s.get("spikes", (0, 0.0))
         if every and self.s["calls"] % every == 0:
-            time.sleep(spike_s)  # a busy machine: now and then one call is very slow
-        now = time.perf_counter() - self.s["t0"]
+            clock.sleep(spike_s)  # a busy machine: now and then one call is very slow
+        now = clock.now() - self.s["t0"]
         if now >= self.s.get("model_hang", 1e9) and self.nth == 1:
-            self.s["release"].wait(30.0)  # a hung accelerator: this model never returns
+            clock.wait(self.s["release"], 30.0)  # a hung accelerator: this model never returns
         a, b = self.s.get("model_error", (1e9, 1e9))
         if a <= now < b:
             raise RuntimeError("fake: CUDA error: an illegal memory access")
         return truth_seg(frame, self.labels)
+
+
+def _clock(shared: dict[str, Any]) -> Clock:
+    clock = shared.get("clock")
+    return clock if clock is not None else Clock()
 
 
 def truth_seg(frame: Frame, labels: Any = None) -> TruthSeg:

@@ -1,0 +1,41 @@
+"""The benchmarks of the live loop (app/bench/live.py, app/bench/watchdog.py): each runs and
+reports what it claims. They run the real model on the wall clock by design: what they measure
+is the machine's time."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from app.cli import SAMPLE_WALK, main
+from tests.conftest import write_synthetic_walk
+
+
+@pytest.mark.slow
+def test_the_live_benchmark_runs_and_reports_every_target(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    walk = write_synthetic_walk(tmp_path / "walk", frames=20, profile="zedmini", size=(320, 240))
+    out = tmp_path / "live.json"
+    args = ["--frames", "30", "--reps", "1", "--walk", str(walk), "--json", str(out)]
+    assert main(["bench", "--suite", "live", *args]) == 0
+    res = json.loads(out.read_text())
+    assert len(res["targets"]) == 4 and res["model_only_fps"] > 0 and res["pipeline_fps"] > 0
+    assert res["memory"]["frames"] == 30 and len(res["memory"]["rss_mb"]) >= 1
+    assert res["realtime"]["frames"] > 0  # one pass of the walk at its own pace
+    assert res["model_only_cpu_ms"] > 0 and res["pipeline_cpu_ms"]["segment"] > 0
+    text = capsys.readouterr().out
+    assert "CPU per frame" in text
+    assert "glass-to-cue" in text and "of model only" in text
+
+
+def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
+    from app.bench.watchdog import report, run
+    from app.segment import default_model
+
+    res = run(default_model(), SAMPLE_WALK, seconds=1.0, reps=1)
+    kinds = [(r["kind"], r["injected"], r.get("announced")) for r in res["faults"]]
+    assert kinds == [("camera", True, True), ("model", True, True)]
+    assert all(r["named_right"] for r in res["faults"]), res["faults"]
+    assert res["camera_delay_ms_max"] is not None and res["model_delay_ms_max"] is not None
+    assert "camera stall: 1/1 announced, 1 named right" in report(res)
