@@ -29,9 +29,10 @@ Threads joined by bounded queues (`queues.DropQueue`), one module per stage:
 
 `config.LiveConfig` holds every limit and a `devices.clock.Clock` the time, both injectable
 through `RunOptions`: each stage's rules are tested on a `ManualClock`, and the whole threaded
-loop under injected faults on a `SimClock` (simulated time, no waiting on the wall). Outputs in the run folder:
-`cues.jsonl`, `audio.wav`, `overlay.mp4`, `latency.json`, `events.jsonl` (and `haptics.jsonl`,
-`walk/`).
+loop under injected faults on a `SimClock` (simulated time, no waiting on the wall).
+
+Outputs in the run folder: `cues.jsonl`, `audio.wav`, `overlay.mp4`, `latency.json`,
+`events.jsonl` (and `haptics.jsonl`, `walk/`).
 """
 
 from app.live.config import LiveConfig, RunOptions
