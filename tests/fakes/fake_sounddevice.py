@@ -97,10 +97,7 @@ class FakeOutputStream:
         while not self.clock.wait(self._stop, period):
             if self.unplug_after_s is not None and self.clock.now() - t0 >= self.unplug_after_s:
                 self.unplugged_at = self.clock.now()
-                self._stop.set()
-                self.active = False
-                if self.finished_callback is not None:
-                    self.finished_callback()
+                self._end(finish=True)  # as unplug(): from this thread, so no join
                 return
             out = np.empty((self.blocksize, self.channels), np.float32)
             self.callback(out, self.blocksize, None, None)
