@@ -64,6 +64,11 @@ class OptimConfig:
     # Exponential decay factor per epoch (the paper: "decreases exponentially").
     lr_decay: float = spec(default=0.98, range=(0.5, 1.0))
     weight_decay: float = spec(default=2e-4, range=(0.0, 1.0))
+    # Learning-rate multiplier of the classifier (the model's last 1x1 convolution). Adam moves
+    # each weight about `lr` per step, so a classifier row started from a related class (a curb
+    # from the sidewalk, assist.models.pretrained) moves a few tenths in a fine-tuning run:
+    # too little to part the new class from the one it was seeded from.
+    head_lr_scale: float = spec(default=1.0, range=(0.01, 1000.0))
 
 
 @dataclass(kw_only=True)
@@ -108,6 +113,10 @@ class DistillConfig:
     weight: float = spec(default=1.0, range=(0.0, 100.0))
     # Softmax temperature of the student in the KL term (the teacher's is baked into the cache).
     temperature: float = spec(default=1.0, range=(0.1, 20.0))
+    # Classes the teacher never learnt (its rows for them are untrained copies of others): their
+    # soft labels are dropped and the rest renormalised, so the student is not taught, on every
+    # pixel, the teacher's untrained guess at them.
+    skip: list[str] = spec(default=[])
 
 
 @dataclass(kw_only=True)
@@ -148,8 +157,10 @@ class TrainConfig:
     val_max: int = spec(default=0, range=(0, 10**6))
     # Training sources and their weights.
     train: list[SourceConfig] = spec()
-    # Validation sources (mIoU per epoch; the first decides the best checkpoint).
+    # Validation sources (mIoU per epoch).
     val: list[SourceConfig] = spec(default=[])
+    # What decides the best checkpoint: the first validation source's mIoU, or the mean of all.
+    select: str = spec(default="first", choices=("first", "mean"))
     # Synthetic walks rendered before training (referenced by a `walks` source).
     synthetic: SyntheticConfig | None = spec(default=None)
     augment: AugmentConfig = spec(default=AugmentConfig())
@@ -237,6 +248,7 @@ def distill_loss(
     temperature: float,
     target: torch.Tensor | None = None,
     ignore: int = 255,
+    skip: list[int] | None = None,
 ) -> torch.Tensor:
     """Cross-entropy of the student (softmax at `temperature`) against the teacher's soft labels
     (NxKxhxw, at any resolution: the student's logits are resized to it), averaged over pixels
@@ -245,10 +257,19 @@ def distill_loss(
     With `target` (NxHxW ground truth at the soft labels' size) the teacher is only heard where
     it does not contradict the ground truth: pixels without ground truth, or whose ground-truth
     class is the teacher's own top class. A teacher weaker than the labels somewhere (the
-    synthetic walks' curbs) then never pulls the student away from them."""
+    synthetic walks' curbs) then never pulls the student away from them.
+
+    `skip`: channels the teacher never learnt; their soft labels are set to 0 and each pixel's
+    remaining ones rescaled to the sum they had, so the student learns those classes from the
+    ground truth alone."""
     if logits.shape[-2:] != soft.shape[-2:]:
         logits = F.interpolate(logits, size=soft.shape[-2:], mode="bilinear", align_corners=False)
-    seen = soft.sum(1) > 0.5
+    total = soft.sum(1)
+    seen = total > 0.5
+    if skip:
+        soft = soft.clone()
+        soft[:, skip] = 0.0
+        soft = soft * (total / soft.sum(1).clamp_min(1e-6))[:, None]
     if target is not None and target.shape[-2:] == soft.shape[-2:]:
         seen &= (target == ignore) | (soft.argmax(1) == target)
     if not bool(seen.any()):
@@ -256,6 +277,46 @@ def distill_loss(
     logp = F.log_softmax(logits / temperature, dim=1)
     per_pixel = -(soft * logp).sum(1)
     return per_pixel[seen].mean() * temperature**2
+
+
+def class_ids(labels: LabelSet, names: list[str], field: str) -> list[int]:
+    """The ids of `names` in `labels`; ConfigError naming `field` for a class it lacks."""
+    ids = {c.name: c.id for c in labels.classes}
+    unknown = [n for n in names if n not in ids]
+    if unknown:
+        raise ConfigError(
+            f"{field}: {', '.join(unknown)} not in label set '{labels.name}' "
+            f"(classes: {', '.join(ids)})"
+        )
+    return [ids[n] for n in names]
+
+
+def param_groups(model: nn.Module, head_lr_scale: float) -> list[dict[str, Any]]:
+    """Adam parameter groups, each with its `lr_scale`: the classifier's own group at
+    `head_lr_scale` where it differs from 1, everything else at 1."""
+    params = list(model.parameters())
+    if head_lr_scale == 1.0:
+        return [{"params": params, "lr_scale": 1.0}]
+    classifier = getattr(model, "classifier", None)
+    if not isinstance(classifier, nn.Module):
+        raise ConfigError(
+            f"optim.head_lr_scale: {type(model).__name__} has no classifier layer to scale"
+        )
+    head = {id(p) for p in classifier.parameters()}
+    return [
+        {"params": [p for p in params if id(p) not in head], "lr_scale": 1.0},
+        {"params": list(classifier.parameters()), "lr_scale": head_lr_scale},
+    ]
+
+
+def selection_score(entry: dict[str, Any], names: list[str], select: str) -> float:
+    """The figure that decides the best checkpoint: the first validation source's mIoU, or
+    the mean over every source (`select: mean`); without validation, minus the loss."""
+    if not names:
+        return -float(entry["loss"])
+    val = entry.get("val", {})
+    scores = [float(val.get(n, {}).get("miou", -1.0)) for n in names]
+    return scores[0] if select == "first" else float(np.mean(scores))
 
 
 def native_bf16(cpuinfo: Path = Path("/proc/cpuinfo")) -> bool:
@@ -433,6 +494,7 @@ def train(
     meta = ModelMeta(
         model=cfg.model, label_set=labels, width=cfg.width, height=cfg.height, mean=MEAN, std=STD
     )
+    skip = class_ids(labels, cfg.distill.skip, "distill.skip") if cfg.distill else []
     weight = (
         torch.tensor(cfg.loss.class_weights, dtype=torch.float32)
         if cfg.loss.class_weights
@@ -472,12 +534,21 @@ def train(
         if first >= stage.epochs:
             continue  # finished in an earlier run
         optim = torch.optim.Adam(
-            model.parameters(), lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay
+            param_groups(model, cfg.optim.head_lr_scale), weight_decay=cfg.optim.weight_decay
         )
+        scales = [g["lr_scale"] for g in optim.param_groups]
         if opt_state is not None and si == start_stage:
+            if len(opt_state["param_groups"]) != len(scales):
+                raise ConfigError(
+                    f"optim.head_lr_scale: {out / 'last.pt'} was saved with "
+                    f"{len(opt_state['param_groups'])} parameter group(s), this recipe makes "
+                    f"{len(scales)}; resume with the recipe it was started with"
+                )
             optim.load_state_dict(opt_state)
+            for group, scale in zip(optim.param_groups, scales, strict=True):
+                group["lr_scale"] = scale
         for group in optim.param_groups:
-            group["lr"] = cfg.optim.lr * cfg.optim.lr_decay**first
+            group["lr"] = cfg.optim.lr * group["lr_scale"] * cfg.optim.lr_decay**first
         for epoch in range(first, stage.epochs):
             global_epoch += 1
             data.epoch = global_epoch
@@ -513,7 +584,7 @@ def train(
                     )
                 if cfg.distill is not None and len(batch) == 3 and stage.name == "full":
                     loss = loss + cfg.distill.weight * distill_loss(
-                        logits, batch[2], cfg.distill.temperature, y, labels.ignore_index
+                        logits, batch[2], cfg.distill.temperature, y, labels.ignore_index, skip
                     )
                 optim.zero_grad(set_to_none=True)
                 loss.backward()
@@ -530,7 +601,7 @@ def train(
                 "epoch": epoch + 1,
                 "global_epoch": global_epoch,
                 "loss": float(np.mean(losses)) if losses else float("nan"),
-                "lr": optim.param_groups[0]["lr"],
+                "lr": optim.param_groups[0]["lr"] / optim.param_groups[0]["lr_scale"],
                 "steps": steps,
                 "world": world,
             }
@@ -541,11 +612,7 @@ def train(
                 history.append(entry)
                 with open(out / "log.jsonl", "a") as fh:
                     fh.write(json.dumps(entry) + "\n")
-                score = (
-                    entry.get("val", {}).get(val_sets[0].name, {}).get("miou", -1.0)
-                    if val_sets
-                    else -entry["loss"]
-                )
+                score = selection_score(entry, [ds.name for ds in val_sets], cfg.select)
                 state = {
                     "stage": si,
                     "epoch": epoch + 1,

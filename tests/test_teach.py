@@ -17,8 +17,9 @@ from assist.export import export_onnx
 from assist.models import create_model
 from assist.runtime import ModelMeta
 from assist.teach import TeacherCache, TeacherError, merge_labels, teach
-from assist.train import distill_loss, load_config, train
+from assist.train import class_ids, distill_loss, load_config, train
 from devices.labels import load_label_set
+from devices.schema import ConfigError
 from tests.conftest import write_synthetic_walk
 
 LABELS = load_label_set("assist")
@@ -109,6 +110,28 @@ def test_the_teacher_is_not_heard_against_the_ground_truth() -> None:
     heard[0, 0] = False
     want = F.cross_entropy(logits, teacher, reduction="none")[heard].mean()
     torch.testing.assert_close(got, want)
+
+
+def test_skipped_classes_are_taught_by_the_ground_truth_alone() -> None:
+    torch.manual_seed(0)
+    logits = torch.randn(1, K, 4, 4)
+    curb = LABELS.id_of("curb")
+    soft = torch.zeros(1, K, 4, 4)
+    soft[:, 0], soft[:, 1], soft[:, curb] = 0.5, 0.3, 0.2  # an untrained curb guess everywhere
+    got = distill_loss(logits, soft, 1.0, skip=[curb])
+    want = soft.clone()
+    want[:, 0], want[:, 1], want[:, curb] = 0.625, 0.375, 0.0  # the rest rescaled to sum 1
+    torch.testing.assert_close(got, distill_loss(logits, want, 1.0))
+    assert float(got) != pytest.approx(float(distill_loss(logits, soft, 1.0)))
+    # a pixel the teacher saw nothing of stays unseen
+    soft[..., 0, :] = 0.0
+    want[..., 0, :] = 0.0
+    torch.testing.assert_close(
+        distill_loss(logits, soft, 1.0, skip=[curb]), distill_loss(logits, want, 1.0)
+    )
+    assert class_ids(LABELS, ["curb", "obstacle"], "distill.skip") == [curb, 11]
+    with pytest.raises(ConfigError, match=r"distill\.skip: kerb not in label set 'assist'"):
+        class_ids(LABELS, ["kerb"], "distill.skip")
 
 
 def test_soft_labels_follow_the_geometry() -> None:

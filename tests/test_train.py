@@ -12,7 +12,13 @@ import yaml
 from assist.data.augment import AugmentConfig, augment
 from assist.data.datasets import DatasetError, Mixture, SourceConfig, camvid, open_source
 from assist.export import load_checkpoint
-from assist.train import focal_loss, load_config, train
+from assist.train import (
+    focal_loss,
+    load_config,
+    param_groups,
+    selection_score,
+    train,
+)
 from devices.labels import load_label_set
 from tests.conftest import SHARED, write_synthetic_walk
 
@@ -195,3 +201,51 @@ def test_precision_auto_takes_bf16_only_where_the_cpu_has_it(tmp_path: Path) -> 
     assert not native_bf16(tmp_path / "missing")
     assert resolve_precision("fp32") == "fp32" and resolve_precision("bf16") == "bf16"
     assert resolve_precision("auto") == ("bf16" if native_bf16() else "fp32")
+
+
+def test_the_classifier_learns_at_its_own_rate() -> None:
+    from assist.models import create_model
+    from devices.schema import ConfigError
+
+    model = create_model("espnetv2-s1", len(LABELS.classes))
+    body, head = param_groups(model, 20.0)
+    assert head["lr_scale"] == 20.0 and body["lr_scale"] == 1.0
+    assert {id(p) for p in head["params"]} == {id(p) for p in model.classifier.parameters()}
+    assert len(body["params"]) + len(head["params"]) == len(list(model.parameters()))
+    (whole,) = param_groups(model, 1.0)
+    assert len(whole["params"]) == len(list(model.parameters()))
+    with pytest.raises(ConfigError, match="head_lr_scale: ERFPSPNet has no classifier"):
+        param_groups(create_model("erfpsp-hier3x3", len(LABELS.classes)), 20.0)
+
+
+def test_a_head_rate_run_steps_the_classifier_faster_and_resumes(
+    tmp_path: Path, walks: Path
+) -> None:
+    cfg_path = small_config(
+        tmp_path,
+        walks,
+        model="espnetv2-s1",
+        optim={"lr": 1e-4, "lr_decay": 0.5, "head_lr_scale": 50.0},
+        stages=[{"name": "full", "epochs": 1}],
+        samples_per_epoch=4,
+    )
+    out = tmp_path / "run"
+    train(load_config(cfg_path), out, progress=False)
+    ck = load_checkpoint(out / "last.pt")
+    groups = ck.state["optimizer"]["param_groups"]
+    assert [g["lr"] for g in groups] == pytest.approx([0.5e-4, 25e-4])
+    log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
+    assert log[0]["lr"] == pytest.approx(0.5e-4)  # the recipe's rate, not the head's
+    more = yaml.safe_load(cfg_path.read_text())
+    more["stages"][0]["epochs"] = 2
+    cfg_path.write_text(yaml.safe_dump(more))
+    train(load_config(cfg_path), out, resume=True, progress=False)
+    groups = load_checkpoint(out / "last.pt").state["optimizer"]["param_groups"]
+    assert [g["lr"] for g in groups] == pytest.approx([0.25e-4, 12.5e-4])
+
+
+def test_the_best_checkpoint_can_weigh_every_validation_source() -> None:
+    entry = {"loss": 0.5, "val": {"camvid": {"miou": 0.6}, "walks(3)": {"miou": 0.4}}}
+    assert selection_score(entry, ["camvid", "walks(3)"], "first") == pytest.approx(0.6)
+    assert selection_score(entry, ["camvid", "walks(3)"], "mean") == pytest.approx(0.5)
+    assert selection_score(entry, [], "mean") == pytest.approx(-0.5)
