@@ -75,6 +75,12 @@ class Stereo:
 
     # sgbm: semi-global matching (dense, default); bm: block matching (faster, sparser).
     matcher: str = spec(default="sgbm", choices=("sgbm", "bm"))
+    # Semi-global matching's cost paths (OpenCV's modes): 3way, the fastest, whose vertical
+    # paths only run down the image and so pull the slanted ground's disparities towards the
+    # farther rows above (its depth comes out about 1 % long at 2-5 m); hh4, four paths (left,
+    # right, down and up) without that pull, at about 1.7x the time; hh, all eight paths
+    # (`assist bench --suite stereo` measures 3way against the profile's choice).
+    sgbm_paths: str = spec(default="3way", choices=("3way", "hh4", "hh"))
     # Width the rectified pair is matched and delivered at (the height keeps the aspect).
     width: int = spec(default=448, range=(64, 4096), unit="px")
     # Disparity search range at that width (rounded up to a multiple of 16); sets the nearest depth.

@@ -326,6 +326,14 @@ class Rectifier:
         )
 
 
+#: OpenCV's semi-global matching mode for each `Stereo.sgbm_paths`.
+SGBM_PATHS = {
+    "hh4": cv2.STEREO_SGBM_MODE_HH4,
+    "3way": cv2.STEREO_SGBM_MODE_SGBM_3WAY,
+    "hh": cv2.STEREO_SGBM_MODE_HH,
+}
+
+
 class StereoMatcher:
     """Disparity by OpenCV on the CPU, with its left-right check and speckle filter, as depth."""
 
@@ -351,7 +359,7 @@ class StereoMatcher:
                 disp12MaxDiff=s.lr_max_diff,
                 preFilterCap=63,
                 uniquenessRatio=s.uniqueness_ratio,
-                mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY,
+                mode=SGBM_PATHS[s.sgbm_paths],
             )
         else:
             raise CalibrationError(f"stereo matcher '{s.matcher}': expected sgbm or bm")

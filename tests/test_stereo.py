@@ -212,6 +212,16 @@ def test_backend_depth_matches_the_world(stereo_walk: Path) -> None:
     assert errors_cv == pytest.approx(errors, abs=1e-6)
 
 
+def test_four_paths_take_the_pull_off_the_ground(stereo_walk: Path) -> None:
+    # 3way's vertical paths only run down the image: the ground's disparities are pulled
+    # towards the farther rows above, so its depth comes out long; four paths do not pull
+    three = accuracy(stereo_walk, stereo_walk / "SN1000.conf")
+    four = accuracy(stereo_walk, stereo_walk / "SN1000.conf", paths="hh4")
+    assert four["sgbm_paths"] == "hh4" and three["sgbm_paths"] == "3way"  # the default: 3way
+    bias3, bias4 = (r["median_error_pct"]["2-3 m"] for r in (three, four))
+    assert bias3 > 0.4 and abs(bias4) < 0.3 and bias3 - bias4 > 0.4, (bias3, bias4)
+
+
 def test_rotation_between_the_eyes_is_rectified(rotated_walk: Path, tmp_path: Path) -> None:
     errors, valid = depth_errors(rotated_walk, rotated_walk / "SN1000.conf")
     assert errors[1] < 0.03 and errors[2] < 0.035, errors

@@ -2,9 +2,10 @@
 
 A synthetic ZED Mini walk is rendered as a stereo pair (VGA eyes, lossless side-by-side video,
 calibration in Stereolabs' format) and played through the `zedmini-uvc` backend at several
-matching widths. For each width it reports, against the world's true depth seen through the
-same rectification: the median absolute depth error as a share of range per 1 m bin from 1 to
-5 m, the share of ground pixels (walkable and curb classes) within 5 m that have a depth, the
+matching widths, then at the default width with the other semi-global matching paths
+(`stereo.sgbm_paths`). For each case it reports, against the world's true depth seen through
+the same rectification: the median absolute depth error as a share of range per 1 m bin from 1
+to 5 m and its signed median (a bias: positive where depth comes out long), the share of ground pixels (walkable and curb classes) within 5 m that have a depth, the
 disparity error on that ground as a robust standard deviation (the profile's
 `stereo.disparity_noise_px`, which the planner's step threshold uses, comes from it), and the
 time of rectification + matching per frame (what the backend adds to a frame): timed on 30
@@ -35,12 +36,17 @@ from devices.walk import Walk
 BINS_M = (1, 2, 3, 4)  # lower edges of the 1 m range bins
 
 
-def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[str, Any]:
-    """Depth errors, ground coverage and time of the backend on a rendered stereo pair."""
+def accuracy(
+    pair: Path, calibration: Path, width: int | None = None, paths: str | None = None
+) -> dict[str, Any]:
+    """Depth errors, ground coverage and time of the backend on a rendered stereo pair; `width`
+    and `paths` override the profile's matching width and semi-global matching paths."""
     profile = load_profile("zedmini")
-    if width is not None:
+    changes: dict[str, Any] = {"width": width, "sgbm_paths": paths}
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if changes:
         profile = dataclasses.replace(
-            profile, stereo=dataclasses.replace(profile.stereo, width=width)
+            profile, stereo=dataclasses.replace(profile.stereo, **changes)
         )
     cam = ZedUvcCamera(
         profile, device=str(pair / "sbs.avi"), calibration=calibration, realtime=False
@@ -66,7 +72,7 @@ def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[st
                 disp_errs.append(np.abs(fb / frame.depth[seen] - fb / gt[seen]))
             for b in BINS_M:
                 sel = (gt >= b) & (gt < b + 1) & np.isfinite(frame.depth)
-                errs[b].append(np.abs(frame.depth[sel] - gt[sel]) / gt[sel])
+                errs[b].append((frame.depth[sel] - gt[sel]) / gt[sel])
         in_backend = cam.stereo_ms[2:] or cam.stereo_ms  # the first calls warm OpenCV up
         ms = _time_stereo(cam, pair / "sbs.avi")
     size = cam.intrinsics.width, cam.intrinsics.height
@@ -74,13 +80,11 @@ def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[st
         "width": size[0],
         "height": size[1],
         "matcher": profile.stereo.matcher,
+        "sgbm_paths": profile.stereo.sgbm_paths,
         "frames": len(valid),
-        "median_abs_error_pct": {
-            f"{b}-{b + 1} m": round(100 * float(np.median(np.concatenate(errs[b]))), 2)
-            if sum(len(e) for e in errs[b])
-            else None
-            for b in BINS_M
-        },
+        "median_abs_error_pct": _median_pct(errs, np.abs),
+        # the same errors with their sign: a bias (depth too long: positive)
+        "median_error_pct": _median_pct(errs, np.asarray),
         "ground_valid_within_5m_pct": round(100 * float(np.mean(valid)), 1) if valid else None,
         # a robust standard deviation (1.4826 x the median absolute error) on that ground
         "disparity_sigma_px": round(1.4826 * float(np.median(np.concatenate(disp_errs))), 3)
@@ -90,6 +94,16 @@ def accuracy(pair: Path, calibration: Path, width: int | None = None) -> dict[st
         "ms_p90": round(pct(ms, 90), 2),
         # the same steps timed inside the backend's read(), with the video decoding beside them
         "ms_in_backend_median": round(statistics.median(in_backend), 2),
+    }
+
+
+def _median_pct(errs: dict[int, list[np.ndarray]], f: Any) -> dict[str, float | None]:
+    """Per range bin, the median of f(relative error) in percent (None for an empty bin)."""
+    return {
+        f"{b}-{b + 1} m": round(100 * float(np.median(f(np.concatenate(e)))), 2)
+        if sum(len(x) for x in e)
+        else None
+        for b, e in errs.items()
     }
 
 
@@ -116,14 +130,23 @@ def _time_stereo(cam: ZedUvcCamera, video: Path, frames: int = 30) -> list[float
     return ms
 
 
-def run(seed: int, frames: int, widths: list[int], progress: bool = True) -> dict[str, Any]:
-    """Render one stereo walk and measure the backend at each matching width."""
+def run(
+    seed: int,
+    frames: int,
+    widths: list[int],
+    progress: bool = True,
+    other_paths: tuple[str, ...] = ("hh4",),
+) -> dict[str, Any]:
+    """Render one stereo walk and measure the backend at each matching width, then at the
+    default width with each of `other_paths` instead of the profile's matching paths."""
+    default_width = load_profile("zedmini").stereo.width
+    cases = [(w, None) for w in widths] + [(default_width, p) for p in other_paths]
     with tempfile.TemporaryDirectory(prefix="assist-stereo-bench-") as tmp:
         pair = Path(tmp) / "pair"
         render_stereo_walk(pair, "zedmini", seed, frames, progress=progress)
         rows = [
-            accuracy(pair, pair / "SN1000.conf", w)
-            for w in tqdm(widths, desc="stereo bench", unit="width", disable=not progress)
+            accuracy(pair, pair / "SN1000.conf", w, paths)
+            for w, paths in tqdm(cases, desc="stereo bench", unit="case", disable=not progress)
         ]
     return {
         "suite": "stereo",
@@ -131,25 +154,30 @@ def run(seed: int, frames: int, widths: list[int], progress: bool = True) -> dic
         "eyes": "672x376 (ZED VGA), lossless side-by-side video",
         "seed": seed,
         "frames": frames,
-        "default_width": load_profile("zedmini").stereo.width,
+        "default_width": default_width,
+        "default_paths": load_profile("zedmini").stereo.sgbm_paths,
         "rows": rows,
     }
 
 
 def report(res: dict[str, Any]) -> str:
     lines = [
-        f"{'size':>9} {'matcher':>7} "
+        f"{'size':>9} {'paths':>5} "
         + " ".join(f"{k:>8}" for k in res["rows"][0]["median_abs_error_pct"])
-        + f" {'ground<5m':>9} {'disp sd':>7} {'ms med':>7} {'ms p90':>7} {'in read()':>9}"
+        + f" {'bias 4-5':>8} {'ground<5m':>9} {'disp sd':>7} {'ms med':>7} {'ms p90':>7}"
+        + f" {'in read()':>9}"
     ]
     for r in res["rows"]:
         errs = " ".join(
             f"{v:>7.2f}%" if v is not None else f"{'-':>8}"
             for v in r["median_abs_error_pct"].values()
         )
-        mark = " (default)" if r["width"] == res["default_width"] else ""
+        bias = r["median_error_pct"].get("4-5 m")
+        bias_s = f"{bias:>+7.2f}%" if bias is not None else f"{'-':>8}"
+        default = r["width"] == res["default_width"] and r["sgbm_paths"] == res["default_paths"]
+        mark = " (default)" if default else ""
         lines.append(
-            f"{r['width']:>4}x{r['height']:<4} {r['matcher']:>7} {errs} "
+            f"{r['width']:>4}x{r['height']:<4} {r['sgbm_paths']:>5} {errs} {bias_s} "
             f"{r['ground_valid_within_5m_pct']:>8.1f}% {r['disparity_sigma_px']:>5.2f}px "
             f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f} {r['ms_in_backend_median']:>9.1f}{mark}"
         )
