@@ -67,10 +67,20 @@ def _key(name: str, scale: float = 1.0) -> Callable[[Any], float | None]:
 
 
 def _stereo(key: str, bin_m: str | None = None) -> Callable[[Any], float | None]:
-    """A figure of the default matching width in an `assist bench --suite stereo` file."""
+    """A figure of the default matching width and paths in an `assist bench --suite stereo`
+    file (files from before the paths were benched have one row per width)."""
 
     def read(d: dict[str, Any]) -> float | None:
-        row = next((r for r in d.get("rows", []) if r["width"] == d.get("default_width")), None)
+        paths = d.get("default_paths")
+        row = next(
+            (
+                r
+                for r in d.get("rows", [])
+                if r["width"] == d.get("default_width")
+                and (paths is None or r.get("sgbm_paths") == paths)
+            ),
+            None,
+        )
         if row is None:
             return None
         v = row[key][bin_m] if bin_m is not None else row[key]
