@@ -1,4 +1,5 @@
-# ESPNetv2 (s = 2.0) for the live loop, the default: the previous default's recipe
+# ESPNetv2 (s = 2.0) for the live loop (the default's start, espnetv2-s2-curbs.yaml; shipped as
+# config/models/espnetv2-s2-live.onnx, the default before it): the earlier default's recipe
 # (espnetv2-s1-robust.yaml) on the wider network, which on an AVX2 CPU runs 320x240 within the
 # speed budget (docs/results/bench_models.json: 43.0 ms against erfpsp-seq's 53.3 ms) and has
 # the capacity the s = 1.0 model lacks for sidewalk and the small classes. Trained at the
@@ -8,7 +9,7 @@
 # cores in fp32.
 #   assist teach --config config/train/espnetv2-s2-live.yaml --teacher config/models/espnetv2-s2.onnx
 #   assist train --config config/train/espnetv2-s2-live.yaml --out runs/espnetv2-s2-live
-#   assist export runs/espnetv2-s2-live/best.pt --out config/models/default.onnx
+#   assist export runs/espnetv2-s2-live/best.pt --out config/models/espnetv2-s2-live.onnx
 model: espnetv2-s2
 label_set: assist
 width: 320
