@@ -77,9 +77,9 @@ class Stereo:
     matcher: str = spec(default="sgbm", choices=("sgbm", "bm"))
     # Semi-global matching's cost paths (OpenCV's modes): 3way, the fastest, whose vertical
     # paths only run down the image and so pull the slanted ground's disparities towards the
-    # farther rows above (its depth comes out about 1 % long at 2-5 m); hh4, four paths (left,
-    # right, down and up) without that pull, at about 1.7x the time; hh, all eight paths
-    # (`assist bench --suite stereo` measures 3way against the profile's choice).
+    # farther rows above (its depth comes out 1-1.5 % long at 2-5 m); hh4, four paths (left,
+    # right, down and up) without that pull, at 1.4-1.7x the time; hh, all eight paths
+    # (`assist bench --suite stereo` measures the profile's choice and hh4).
     sgbm_paths: str = spec(default="3way", choices=("3way", "hh4", "hh"))
     # Width the rectified pair is matched and delivered at (the height keeps the aspect).
     width: int = spec(default=448, range=(64, 4096), unit="px")
