@@ -1,12 +1,13 @@
-# Curbs, crosswalks and obstacles for the default (espnetv2-s2-live.yaml): its best checkpoint
-# fine-tuned with the three classes Cityscapes lacks made learnable. Their classifier rows
-# start as copies of a related class (a curb from the sidewalk) and in the earlier runs barely
-# moved (Adam moves a weight about lr per step: the curb row ended 0.17 from the sidewalk's),
-# and the teacher, which never learnt them either, taught its untrained guess on every pixel.
-# Here the classifier learns 20x faster (optim.head_lr_scale), the teacher is not heard on
-# those classes (distill.skip), the curb teacher's curbs are put on CamVid's photos (real
-# curbs, which CamVid labels sidewalk or road), and the best epoch is the one best on CamVid
-# val and on synthetic validation walks together (select: mean), since CamVid has no curb.
+# The default (config/models/default.onnx, its card default.md): the previous default's run
+# (espnetv2-s2-live.yaml), its best checkpoint fine-tuned with the three classes Cityscapes
+# lacks made learnable. Their classifier rows start as copies of a related class (a curb from
+# the sidewalk) and in the earlier runs barely moved (Adam moves a weight about lr per step:
+# the curb row ended 0.17 from the sidewalk's), and the teacher, which never learnt them
+# either, taught its untrained guess on every pixel. Here the classifier learns 20x faster
+# (optim.head_lr_scale), the teacher is not heard on those classes (distill.skip), the curb
+# teacher's curbs are put on CamVid's photos (real curbs, which CamVid labels sidewalk or
+# road), and the best epoch is the one best on CamVid val and on synthetic validation walks
+# together (select: mean), since CamVid has no curb.
 #   assist synth --camera zedmini --seed 903 --frames 60 --size 320x240 --out assist-data/val/zedmini-seed903
 #   assist synth --camera glasses --seed 904 --frames 60 --size 320x240 --out assist-data/val/glasses-seed904
 #   assist synth --camera d435 --seed 905 --frames 60 --size 320x240 --out assist-data/val/d435-seed905
@@ -30,7 +31,7 @@ precision: auto
 channels_last: false
 select: mean
 init:
-  # the default's own training run (espnetv2-s2-live.yaml), loaded whole
+  # the previous default's training run (espnetv2-s2-live.yaml), loaded whole
   weights: runs/espnetv2-s2-live/best.pt
 distill:
   cache: assist-data/teacher/espnetv2-s2
