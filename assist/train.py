@@ -264,12 +264,12 @@ def distill_loss(
     ground truth alone."""
     if logits.shape[-2:] != soft.shape[-2:]:
         logits = F.interpolate(logits, size=soft.shape[-2:], mode="bilinear", align_corners=False)
-    total = soft.sum(1)
-    seen = total > 0.5
-    if skip:
+    if skip:  # a pixel whose teacher spoke only of skipped classes is then unseen
+        total = soft.sum(1)
         soft = soft.clone()
         soft[:, skip] = 0.0
         soft = soft * (total / soft.sum(1).clamp_min(1e-6))[:, None]
+    seen = soft.sum(1) > 0.5
     if target is not None and target.shape[-2:] == soft.shape[-2:]:
         seen &= (target == ignore) | (soft.argmax(1) == target)
     if not bool(seen.any()):

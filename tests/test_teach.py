@@ -129,6 +129,13 @@ def test_skipped_classes_are_taught_by_the_ground_truth_alone() -> None:
     torch.testing.assert_close(
         distill_loss(logits, soft, 1.0, skip=[curb]), distill_loss(logits, want, 1.0)
     )
+    # a pixel the teacher gave wholly to a skipped class is unseen too, not a zero in the mean
+    soft[..., 1, :] = 0.0
+    soft[:, curb, 1, :] = 1.0
+    want[..., 1, :] = 0.0
+    torch.testing.assert_close(
+        distill_loss(logits, soft, 1.0, skip=[curb]), distill_loss(logits, want, 1.0)
+    )
     assert class_ids(LABELS, ["curb", "obstacle"], "distill.skip") == [curb, 11]
     with pytest.raises(ConfigError, match=r"distill\.skip: kerb not in label set 'assist'"):
         class_ids(LABELS, ["kerb"], "distill.skip")
