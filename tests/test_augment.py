@@ -1,4 +1,5 @@
-"""The texture augmentations against a camera's faults: exposure, blur and sensor noise."""
+"""The texture augmentations against a camera's faults (exposure, blur, sensor noise) and the
+cast shadows."""
 
 from __future__ import annotations
 
@@ -44,4 +45,21 @@ def test_blur_softens_edges_and_exposure_darkens_or_washes_out() -> None:
 
 def test_the_new_augmentations_are_off_unless_a_recipe_asks() -> None:
     cfg = AugmentConfig()
-    assert not (cfg.exposure or cfg.blur or cfg.noise)
+    assert not (cfg.exposure or cfg.blur or cfg.noise or cfg.shadow)
+
+
+def test_a_cast_shadow_darkens_a_straight_edged_part_a_third_of_the_time() -> None:
+    grey = np.full((48, 64, 3), 160, np.uint8)
+    outs = _runs(AugmentConfig(**OFF, sharpness=False, shadow=True), grey, n=60)
+    shaded = [o for o in outs if (o < 150).any()]
+    assert 10 <= len(shaded) <= 32  # about a third of 60
+    assert all((o <= 160.5).all() for o in outs)  # never brighter
+    for o in shaded:
+        dark = o[..., 0] < 150
+        assert 0.01 < dark.mean() < 1.0  # a part of the image, not all of it
+        assert o[..., 0].min() >= 0.35 * 160 - 1 and o[..., 0].min() <= 0.75 * 160 + 1
+        assert (o[..., 2] >= o[..., 0] - 0.5).all()  # blue a little less dark
+        # straight-edged: each row's shaded pixels form one run (a band or a half plane)
+        for row in dark:
+            idx = np.nonzero(row)[0]
+            assert len(idx) == 0 or idx[-1] - idx[0] + 1 == len(idx)

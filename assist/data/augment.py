@@ -39,6 +39,10 @@ class AugmentConfig:
     blur: bool = spec(default=False)
     # Sensor noise, half the time: Gaussian of sigma U[2, 12] grey levels of 255.
     noise: bool = spec(default=False)
+    # A cast shadow, a third of the time: a straight-edged band (a pole's shadow) or a half
+    # plane (a wall's) darkened to U[0.35, 0.75] of its light, labels unchanged, so that a
+    # shadow's edge across the ground is not taken for a curb.
+    shadow: bool = spec(default=False)
 
 
 def _sharpness(img: np.ndarray, factor: float) -> np.ndarray:
@@ -136,10 +140,45 @@ def per_channels(fn: Callable[[np.ndarray], np.ndarray], arr: np.ndarray) -> np.
     return np.concatenate(parts, axis=2)
 
 
+def cast_shadow(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """float32 HxWx3 image (0-1) with a shadow cast on it: the part of the image below a random
+    straight line (a wall's shadow, half the time) or between two parallel lines 3-25 % of the
+    width apart (a pole's or a tree's), through a point in the lower 60 % of the image (where
+    the ground is), at any angle, and never in the top 35 % (the sky). It is darkened to
+    U[0.35, 0.75] of its light, blue a little less (the sky still lights it), with its edge
+    softened over U[0.5, 2] px."""
+    h, w = img.shape[:2]
+    c = np.array([rng.uniform(0, w), rng.uniform(0.4 * h, h)])
+    theta = rng.uniform(0, np.pi)
+    along = np.array([np.cos(theta), np.sin(theta)])
+    across = np.array([-along[1], along[0]])
+    if across[1] < 0:  # a half plane lies below its line (on the ground, not in the sky)
+        across = -across
+    far = 2.0 * (w + h)
+    if rng.random() < 0.5:
+        lo, hi = 0.0, far  # a half plane
+    else:
+        half = rng.uniform(0.015, 0.125) * w
+        lo, hi = -half, half
+    corners = [
+        c + a * along + b * across for a, b in ((-far, lo), (far, lo), (far, hi), (-far, hi))
+    ]
+    mask = np.zeros((h, w), np.float32)
+    cv2.fillConvexPoly(mask, np.round(np.array(corners)).astype(np.int32), 1.0)
+    mask[: int(0.35 * h)] = 0.0  # cast on the ground, not on the sky above it
+    edge = cv2.GaussianBlur(mask, (0, 0), float(rng.uniform(0.5, 2.0)))[..., None]
+    light = float(rng.uniform(0.35, 0.75))
+    gain = np.array([light, light, min(1.0, light * float(rng.uniform(1.0, 1.15)))], np.float32)
+    out: np.ndarray = img * (1.0 - edge + edge * gain)
+    return out
+
+
 def _texture(rgb: np.ndarray, cfg: AugmentConfig, rng: np.random.Generator) -> np.ndarray:
-    """Brightness, contrast, saturation, hue and sharpness, then exposure, blur and sensor
-    noise (in a camera's order), as configured."""
+    """A cast shadow (the scene), then brightness, contrast, saturation, hue and sharpness,
+    then exposure, blur and sensor noise (in a camera's order), as configured."""
     img = np.ascontiguousarray(rgb).astype(np.float32) / 255.0
+    if cfg.shadow and rng.random() < 1 / 3:
+        img = cast_shadow(img, rng)
     if cfg.color:
         img = img * rng.uniform(0.8, 1.2)  # brightness
         mean = float((img @ np.array([0.299, 0.587, 0.114], np.float32)).mean())
