@@ -10,7 +10,10 @@ atomically so an interrupted run resumes.
 
 Training (`curbs:` in the recipe) then relabels, before augmentation, every pixel where the
 teacher is at least `confident` and the ground truth says one of the `over` classes (sidewalk
-or road: where the datasets put their curbs) as curb; every other label stays as it was.
+or road: where the datasets put their curbs) as curb; every other label stays as it was. With
+`soft:` above 0 the teacher's probability itself is also a target on those pixels (a binary
+cross-entropy on the student's curb probability, `assist.train.soft_curb_loss`), so a thin
+curb the teacher is 30 % sure of is not taught as plain sidewalk.
 
 OpenVINO is needed only to make the cache (`pip install -e '.[curbteacher]'`); nothing of it is
 on the run-time path.
@@ -179,12 +182,24 @@ class CurbCache:
         taught = {i for i, s in enumerate(info["sources"]) if s.get("taught")}
         return cls(root, taught, names["curb"], [names[n] for n in over], confident)
 
-    def apply(self, source: int, index: int, labels: np.ndarray) -> np.ndarray:
-        """The labels of training image `index` of `source`, with the teacher's curbs."""
+    def probability(self, source: int, index: int, shape: tuple[int, ...]) -> np.ndarray | None:
+        """The teacher's uint8 curb probability (x 255) for training image `index` of
+        `source`, HxW as `shape`; None for a source it did not teach (walks)."""
         if source not in self.taught:
-            return labels
+            return None
         path = self.root / str(source) / f"{index:06d}.png"
         prob = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if prob is None or prob.shape != labels.shape:
-            raise CurbTeacherError(f"{path}: missing or not {labels.shape[1]}x{labels.shape[0]}")
+        if prob is None or prob.shape != shape:
+            raise CurbTeacherError(f"{path}: missing or not {shape[1]}x{shape[0]}")
+        out: np.ndarray = prob
+        return out
+
+    def relabel(self, labels: np.ndarray, prob: np.ndarray | None) -> np.ndarray:
+        """`labels` with the teacher's curbs where it is confident (unchanged without `prob`)."""
+        if prob is None:
+            return labels
         return relabel_curbs(labels, prob, self.curb_id, self.over_ids, self.confident)
+
+    def apply(self, source: int, index: int, labels: np.ndarray) -> np.ndarray:
+        """The labels of training image `index` of `source`, with the teacher's curbs."""
+        return self.relabel(labels, self.probability(source, index, labels.shape))

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import torch
 import torch.distributed as dist
@@ -27,7 +28,7 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler, Sequential
 from tqdm import tqdm
 
 from assist.curbs import CurbCache
-from assist.data.augment import AugmentConfig, augment_soft
+from assist.data.augment import AugmentConfig, augment_soft, per_channels
 from assist.data.datasets import Mixture, SourceConfig, open_source
 from assist.eval.metrics import confusion, iou, mean_defined
 from assist.export import load_checkpoint, save_checkpoint
@@ -103,6 +104,10 @@ class CurbsConfig:
     confident: float = spec(default=0.5, range=(0.05, 1.0))
     # Ground-truth classes the teacher's curbs may replace (where datasets put their curbs).
     over: list[str] = spec(default=["sidewalk", "road"])
+    # Weight of the teacher's confidence as a soft target beside the relabelling: on the taught
+    # photos' `over` and relabelled curb pixels, a binary cross-entropy of the student's curb
+    # probability against the teacher's (soft_curb_loss). 0: the hard relabelling only.
+    soft: float = spec(default=0.0, range=(0.0, 100.0))
 
 
 @dataclass(kw_only=True)
@@ -217,9 +222,14 @@ class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, ...]:
         rgb, lab = self.mix.load(i)
+        prob = None
         if self.curbs is not None:
-            lab = self.curbs.apply(*self.mix.index[i], lab)
+            prob = self.curbs.probability(*self.mix.index[i], lab.shape)
+            lab = self.curbs.relabel(lab, prob)
         soft = None if self.teacher is None else self.teacher.load(*self.mix.index[i])
+        soft_curbs = self.curbs is not None and self.cfg.curbs is not None and self.cfg.curbs.soft
+        if soft_curbs:  # the curb probability and where it holds ride along as 2 more channels
+            soft = with_curb_channels(soft, prob, lab.shape)
         rng = np.random.default_rng([self.cfg.seed, self.epoch, i])
         c = self.cfg
         crop = (c.crop_width or c.width, c.crop_height or c.height)
@@ -231,15 +241,63 @@ class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
         rgb, lab, soft = augment_soft(rgb, lab, crop, c.augment, rng, self.ignore, base, soft)
         x = (rgb.astype(np.float32) - self.mean) / self.std
         xt = torch.from_numpy(x.transpose(2, 0, 1).copy())
-        if soft is None:
-            return xt, torch.from_numpy(lab.astype(np.int64))
-        assert self.teacher is not None
-        lab = merge_labels(lab, soft, self.ignore, self.teacher.confident)
-        return (
-            xt,
-            torch.from_numpy(lab.astype(np.int64)),
-            torch.from_numpy(soft.transpose(2, 0, 1).astype(np.float32) / 255.0),
-        )
+        extra: list[torch.Tensor] = []
+        if soft is not None and soft_curbs:
+            assert self.curbs is not None
+            ids = [self.curbs.curb_id, *self.curbs.over_ids]
+            extra.append(torch.from_numpy(curb_soft_target(soft[..., -2], soft[..., -1], lab, ids)))
+            soft = soft[..., :-2] if soft.shape[-1] > 2 else None
+        if soft is not None:
+            assert self.teacher is not None
+            lab = merge_labels(lab, soft, self.ignore, self.teacher.confident)
+            extra.insert(0, torch.from_numpy(soft.transpose(2, 0, 1).astype(np.float32) / 255.0))
+        return (xt, torch.from_numpy(lab.astype(np.int64)), *extra)
+
+
+def with_curb_channels(
+    soft: np.ndarray | None, prob: np.ndarray | None, shape: tuple[int, ...]
+) -> np.ndarray:
+    """The teacher's soft labels (uint8 hxwxK, or none) at the labels' size `shape` with two
+    channels more: the curb teacher's probability and 255 where it holds (0 for an image the
+    curb teacher did not label), so the augmentation moves them with everything else."""
+    h, w = shape[:2]
+    have = prob is not None
+    p = prob if prob is not None else np.zeros((h, w), np.uint8)
+    extra = np.stack([p, np.full((h, w), 255 if have else 0, np.uint8)], axis=-1)
+    if soft is None:
+        return extra
+    if soft.shape[:2] != (h, w):
+        soft = per_channels(lambda a: cv2.resize(a, (w, h), interpolation=cv2.INTER_LINEAR), soft)
+    return np.concatenate([soft, extra], axis=-1)
+
+
+def curb_soft_target(
+    prob: np.ndarray, holds: np.ndarray, labels: np.ndarray, ids: list[int]
+) -> np.ndarray:
+    """float32 HxW: the curb teacher's probability (0-1) where it holds and the label is curb
+    or an `over` class after augmentation, -1 elsewhere (no soft curb target there)."""
+    out = np.where(
+        (holds >= 128) & np.isin(labels, ids), prob.astype(np.float32) / 255.0, np.float32(-1.0)
+    )
+    return np.ascontiguousarray(out, dtype=np.float32)
+
+
+def soft_curb_loss(logits: torch.Tensor, target: torch.Tensor, curb: int) -> torch.Tensor:
+    """Binary cross-entropy of the student's curb probability (softmax channel `curb`) against
+    the curb teacher's (`target` NxHxW, -1 where there is none), averaged over the pixels that
+    have one; logits are resized to the target's size."""
+    if logits.shape[-2:] != target.shape[-2:]:
+        logits = F.interpolate(logits, size=target.shape[-2:], mode="bilinear", align_corners=False)
+    seen = target >= 0
+    if not bool(seen.any()):
+        return logits.sum() * 0.0
+    total = torch.logsumexp(logits, dim=1)
+    log_curb = logits[:, curb] - total
+    others = torch.cat([logits[:, :curb], logits[:, curb + 1 :]], dim=1)
+    log_rest = torch.logsumexp(others, dim=1) - total
+    t = target.clamp(0.0, 1.0)
+    per_pixel = -(t * log_curb + (1.0 - t) * log_rest)
+    return per_pixel[seen].mean()
 
 
 def distill_loss(
@@ -582,10 +640,12 @@ def train(
                     loss = F.cross_entropy(
                         logits, y, weight=weight, ignore_index=labels.ignore_index
                     )
-                if cfg.distill is not None and len(batch) == 3 and stage.name == "full":
+                if cfg.distill is not None and stage.name == "full":
                     loss = loss + cfg.distill.weight * distill_loss(
                         logits, batch[2], cfg.distill.temperature, y, labels.ignore_index, skip
                     )
+                if curbs is not None and cfg.curbs is not None and cfg.curbs.soft:
+                    loss = loss + cfg.curbs.soft * soft_curb_loss(logits, batch[-1], curbs.curb_id)
                 optim.zero_grad(set_to_none=True)
                 loss.backward()
                 optim.step()

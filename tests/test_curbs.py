@@ -16,11 +16,11 @@ import yaml
 
 from app.cli import main
 from assist.curbs import CurbCache, CurbTeacherError, relabel_curbs, teach_curbs
-from assist.data.datasets import SourceConfig, open_source
+from assist.data.datasets import Mixture, SourceConfig, open_source
 from assist.export import save_checkpoint
 from assist.models import create_model
 from assist.runtime import ModelMeta
-from assist.train import load_config, train
+from assist.train import TrainConfig, TrainSet, load_config, soft_curb_loss, train
 from devices.labels import load_label_set
 from tests.conftest import write_synthetic_walk
 
@@ -126,7 +126,7 @@ def test_a_recipe_fine_tunes_a_checkpoint_with_the_teacher_s_curbs(tmp_path: Pat
         "batch_size": 2,
         "samples_per_epoch": 4,
         "init": {"weights": str(start)},
-        "curbs": {"cache": str(tmp_path / "curbs"), "confident": 0.5},
+        "curbs": {"cache": str(tmp_path / "curbs"), "confident": 0.5, "soft": 1.0},
         "train": [{"kind": "camvid", "root": str(camvid)}],
         "val": [{"kind": "camvid", "root": str(camvid)}],
         "loss": {"kind": "ce"},
@@ -212,3 +212,63 @@ def test_eval_s_curb_labeller_relabels_as_training_does() -> None:
         0.5,
     )
     assert (out == want).all()  # the rule training uses, at the recipe's default confidence
+
+
+def test_the_soft_curb_target_is_the_teacher_s_probability_on_sidewalk_and_road_only(
+    tmp_path: Path,
+) -> None:
+    camvid = write_camvid(tmp_path / "camvid", n=2)
+    sources = [SourceConfig(kind="camvid", root=str(camvid))]
+    datasets = [open_source(s, LABELS) for s in sources]
+    teach_curbs(sources, datasets, BandTeacher(), tmp_path / "curbs", progress=False)
+    cfg = load_config_dict(
+        tmp_path,
+        {
+            "model": "espnetv2-s1",
+            "width": 96,
+            "height": 72,
+            "batch_size": 1,
+            "samples_per_epoch": 2,
+            "curbs": {"cache": str(tmp_path / "curbs"), "confident": 0.5, "soft": 1.0},
+            "train": [{"kind": "camvid", "root": str(camvid)}],
+            "augment": {"flip": False, "scale": False, "rotate": False},
+            "stages": [{"name": "full", "epochs": 1}],
+        },
+    )
+    assert cfg.curbs is not None
+    cache = CurbCache.open(
+        tmp_path / "curbs", cfg.train, datasets, LABELS, ["sidewalk", "road"], 0.5
+    )
+    data = TrainSet(Mixture(datasets, [1.0], 2, 0), cfg, LABELS.ignore_index, None, cache)
+    _, lab, target = data[0]
+    h = lab.shape[0]
+    lower_band = slice(h // 2, int(0.6 * h) - 1)  # the teacher's band over the sidewalk
+    assert (lab[lower_band] == IDS["curb"]).all()  # confident: relabelled
+    assert torch.allclose(target[lower_band], torch.tensor(0.9), atol=0.01)
+    assert torch.allclose(target[int(0.7 * h) :], torch.tensor(0.1), atol=0.01)  # still taught
+    # the sky, the band over it included, has no curb target though the teacher spoke there
+    assert (target[: h // 2] == -1).all()
+
+
+def test_the_soft_curb_loss_is_least_where_the_student_agrees_with_the_teacher() -> None:
+    curb = IDS["curb"]
+    target = torch.tensor([[[0.3, -1.0]]])  # one taught pixel, one without a target
+
+    def loss_at(q: float, other_pixel: float = 0.0) -> float:
+        logits = torch.zeros(1, len(LABELS.classes), 1, 2)
+        rest = len(LABELS.classes) - 1  # the others share 1 - q equally
+        logits[0, curb, 0, 0] = float(np.log(q / ((1 - q) / rest)))
+        logits[0, curb, 0, 1] = other_pixel
+        return float(soft_curb_loss(logits, target, curb))
+
+    expected = -(0.3 * np.log(0.3) + 0.7 * np.log(0.7))
+    assert loss_at(0.3) == pytest.approx(expected, rel=1e-5)
+    assert loss_at(0.3) < loss_at(0.2) and loss_at(0.3) < loss_at(0.45)
+    assert loss_at(0.3, other_pixel=5.0) == pytest.approx(loss_at(0.3))  # -1: not heard
+    assert float(soft_curb_loss(torch.zeros(1, 3, 1, 2), torch.full((1, 1, 2), -1.0), 1)) == 0.0
+
+
+def load_config_dict(tmp_path: Path, cfg: dict[str, object]) -> TrainConfig:
+    recipe = tmp_path / "recipe.yaml"
+    recipe.write_text(yaml.safe_dump(cfg))
+    return load_config(recipe)
