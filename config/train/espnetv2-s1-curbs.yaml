@@ -1,4 +1,4 @@
-# A trial, not shipped (its figures are in config/models/default.md): the default's recipe with the
+# A trial, not shipped (its figures are in config/models/espnetv2-s1-robust.md): the default's recipe with the
 # synthetic walks at half the samples, class-weighted focal loss and 9 epochs; curbs stayed at 0 %.
 # ESPNetv2 (s = 1.0) for the live loop, curbs weighted: fine-tuned from its Cityscapes weights at
 # 320x240 with multi-scale crops, on CamVid train and the synthetic walks, with the paper's focal

@@ -1,7 +1,7 @@
 # The second step of the real-curb recipe: config/train/espnetv2-s1-realcurbs.yaml's run (4
 # epochs, curb weight 3) raised the curb class's probability on CamVid's teacher curbs but
 # predicted curb on no pixel of CamVid val; 3 more epochs with the curb weighted 10 and a higher
-# learning rate. A trial, not shipped (config/models/default.md says why).
+# learning rate. A trial, not shipped (config/models/espnetv2-s1-robust.md says why).
 #   (the steps of espnetv2-s1-realcurbs.yaml, then)
 #   assist train --config config/train/espnetv2-s1-realcurbs2.yaml --out runs/espnetv2-s1-realcurbs2
 #   assist export runs/espnetv2-s1-realcurbs2/best.pt --out runs/espnetv2-s1-realcurbs2/model.onnx

@@ -1,20 +1,21 @@
-# The default (config/models/default.onnx, its card default.md): the previous default's run
-# (espnetv2-s2-live.yaml), its best checkpoint fine-tuned with the three classes Cityscapes
-# lacks made learnable. Their classifier rows start as copies of a related class (a curb from
-# the sidewalk) and in the earlier runs barely moved (Adam moves a weight about lr per step:
-# the curb row ended 0.17 from the sidewalk's), and the teacher, which never learnt them
+# The default before the shadows (config/models/espnetv2-s2-curbs.onnx, its card
+# espnetv2-s2-curbs.md; the start of today's default, espnetv2-s2-shadows.yaml): the previous
+# default's run (espnetv2-s2-live.yaml), its best checkpoint fine-tuned with the three classes
+# Cityscapes lacks made learnable. Their classifier rows start as copies of a related class (a
+# curb from the sidewalk) and in the earlier runs barely moved (Adam moves a weight about lr per
+# step: the curb row ended 0.17 from the sidewalk's), and the teacher, which never learnt them
 # either, taught its untrained guess on every pixel. Here the classifier learns 20x faster
 # (optim.head_lr_scale), the teacher is not heard on those classes (distill.skip), the curb
-# teacher's curbs are put on CamVid's photos (real curbs, which CamVid labels sidewalk or
-# road), and the best epoch is the one best on CamVid val and on synthetic validation walks
-# together (select: mean), since CamVid has no curb.
+# teacher's curbs are put on CamVid's photos (real curbs, which CamVid labels sidewalk or road),
+# and the best epoch is the one best on CamVid val and on synthetic validation walks together
+# (select: mean), since CamVid has no curb.
 #   assist synth --camera zedmini --seed 903 --frames 60 --size 320x240 --out assist-data/val/zedmini-seed903
 #   assist synth --camera glasses --seed 904 --frames 60 --size 320x240 --out assist-data/val/glasses-seed904
 #   assist synth --camera d435 --seed 905 --frames 60 --size 320x240 --out assist-data/val/d435-seed905
 #   assist teach --config config/train/espnetv2-s2-curbs.yaml \
 #     --curb-teacher ../shared/weights/road-segmentation-adas-0001/road-segmentation-adas-0001.xml
 #   assist train --config config/train/espnetv2-s2-curbs.yaml --out runs/espnetv2-s2-curbs
-#   assist export runs/espnetv2-s2-curbs/best.pt --out config/models/default.onnx
+#   assist export runs/espnetv2-s2-curbs/best.pt --out config/models/espnetv2-s2-curbs.onnx
 model: espnetv2-s2
 label_set: assist
 width: 320

@@ -1,5 +1,5 @@
-# A candidate default, measured but not yet shipped as it (config/models/espnetv2-s2-shadows.onnx,
-# its card espnetv2-s2-shadows.md): the default's run (espnetv2-s2-curbs.yaml) trained for four
+# The default (config/models/default.onnx, its card default.md): the previous default's run
+# (espnetv2-s2-curbs.yaml, now espnetv2-s2-curbs.onnx) trained for four
 # more epochs with more of the pedestrian's viewpoint and with cast shadows. The synthetic walks
 # are 55 % of the samples instead of 40 %, the curb weighs 5 instead of 4, the learning rate
 # starts at 3e-4, and a third of the images get a straight-edged shadow (augment: shadow), since
@@ -9,7 +9,7 @@
 # three classes it never learnt, the curb teacher's curbs on CamVid.
 # After the curb recipe's commands (its header), with the same teacher caches:
 #   assist train --config config/train/espnetv2-s2-shadows.yaml --out runs/espnetv2-s2-shadows
-#   assist export runs/espnetv2-s2-shadows/best.pt --out config/models/espnetv2-s2-shadows.onnx
+#   assist export runs/espnetv2-s2-shadows/best.pt --out config/models/default.onnx
 model: espnetv2-s2
 label_set: assist
 width: 320
@@ -26,7 +26,7 @@ precision: auto
 channels_last: false
 select: mean
 init:
-  # the curb recipe's run (espnetv2-s2-curbs.yaml, the default), loaded whole
+  # the curb recipe's run (espnetv2-s2-curbs.yaml, the previous default), loaded whole
   weights: runs/espnetv2-s2-curbs/best.pt
 distill:
   cache: assist-data/teacher/espnetv2-s2
