@@ -1,5 +1,6 @@
-# A trial, not shipped (its figures are in config/models/espnetv2-s1-robust.md): the default's recipe with the
-# synthetic walks at half the samples, class-weighted focal loss and 9 epochs; curbs stayed at 0 %.
+# A trial, not shipped (its figures are in config/models/espnetv2-s1-robust.md): the default's
+# recipe with the synthetic walks at half the samples, class-weighted focal loss and 9 epochs;
+# curbs stayed at 0 %.
 # ESPNetv2 (s = 1.0) for the live loop, curbs weighted: fine-tuned from its Cityscapes weights at
 # 320x240 with multi-scale crops, on CamVid train and the synthetic walks, with the paper's focal
 # loss on the ground truth and a soft-label term to the fine-tuned s = 2.0 teacher (its cache,
