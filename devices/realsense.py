@@ -10,6 +10,7 @@ records) and legacy `.bag` files with no camera attached, not in real time unles
 from __future__ import annotations
 
 import contextlib
+import datetime
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -106,8 +107,14 @@ class RealSenseCamera(Camera):
                 f"RealSense could not start{' ' + str(self.playback) if self.playback else ''}: {exc}"
             ) from None
         device = started.get_device()
+        self._delivered: set[tuple[int, float]] = set()
         if self.playback is not None:
-            device.as_playback().set_real_time(self.realtime)
+            playback = device.as_playback()
+            playback.set_real_time(self.realtime)
+            if not self.realtime:
+                # the pipeline starts the file in real time, so frames dispatched before the
+                # switch may already be dropped; rewinding replays them (duplicates are skipped)
+                playback.seek(datetime.timedelta(0))
         self.depth_scale = float(device.first_depth_sensor().get_depth_scale())
 
         def info(key: Any) -> str | None:
@@ -156,6 +163,11 @@ class RealSenseCamera(Camera):
                 if self.playback is not None:
                     raise EndOfStream(f"{self.playback}: end of recording")
                 raise CameraError(f"no frame from the RealSense camera within {self.timeout_ms} ms")
+            raw = frames.get_color_frame()
+            if self.playback is not None and raw:
+                key = (int(raw.get_frame_number()), float(raw.get_timestamp()))
+                if key in self._delivered:  # replayed by the rewind in open()
+                    continue
             for step in self._chain:
                 frames = step.process(frames).as_frameset()
             if self._align is not None:
@@ -163,6 +175,8 @@ class RealSenseCamera(Camera):
             depth, color = frames.get_depth_frame(), frames.get_color_frame()
             if depth and color:
                 break
+        if self.playback is not None and raw:
+            self._delivered.add(key)
         z = np.asanyarray(depth.get_data()).astype(np.float32) * np.float32(self.depth_scale)
         z[z == 0] = np.nan
         rgb = np.ascontiguousarray(np.asanyarray(color.get_data())[..., :3])

@@ -1,5 +1,7 @@
 """The d435 backend against real librealsense recordings made with rs.software_device + rs.recorder."""
 
+import contextlib
+import sqlite3
 import time
 from pathlib import Path
 
@@ -80,10 +82,29 @@ def make_recording(path: Path, frames: int = 6) -> list[np.ndarray]:
     return written
 
 
+def stored_frames(path: Path) -> int:
+    """Frames the file holds, counted in its sqlite tables: what a lossless reader must deliver
+    (the recorder itself may drop one on a loaded machine)."""
+    with contextlib.closing(sqlite3.connect(path)) as db:
+        counts = db.execute(
+            "SELECT t.name, COUNT(*) FROM messages m JOIN topics t ON m.topic_id = t.id "
+            "WHERE t.name LIKE '%/image/data/%' GROUP BY t.name"
+        ).fetchall()
+    assert len(counts) == 2, counts  # the depth and the colour stream
+    return min(n for _, n in counts)
+
+
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[np.ndarray]]:
     path = tmp_path_factory.mktemp("rs") / "walk.db3"
-    return path, make_recording(path)
+    written = make_recording(path)
+    assert stored_frames(path) >= len(written) - 1, "the recorder lost more than one frame"
+    return path, written
+
+
+def offset_mm(depth: np.ndarray, written: list[np.ndarray]) -> int:
+    """Which written frame this is: recorded frame k carries a +k mm offset."""
+    return round(float(np.nanmedian(depth - written[0].astype(np.float32) * 0.001)) * 1000)
 
 
 def test_playback_through_the_d435_backend(recording) -> None:  # type: ignore[no-untyped-def]
@@ -91,8 +112,8 @@ def test_playback_through_the_d435_backend(recording) -> None:  # type: ignore[n
     with create_camera("d435", playback=path) as cam:
         frames = list(cam)
         assert cam.depth_scale == pytest.approx(0.001)  # type: ignore[attr-defined]
-    # librealsense playback may deliver 9 of 10 frames: never assert exact counts
-    assert len(frames) >= len(written) - 2
+    numbers = [f.meta["frame_number"] for f in frames]
+    assert numbers == sorted(set(numbers)) and len(numbers) == stored_frames(path)
     f = frames[-1]
     assert (f.intrinsics.width, f.intrinsics.height) == (W, H)
     assert (f.intrinsics.fx, f.intrinsics.fy, f.intrinsics.cx, f.intrinsics.cy) == pytest.approx(
@@ -105,18 +126,29 @@ def test_playback_through_the_d435_backend(recording) -> None:  # type: ignore[n
     assert f.color[0, 0].tolist() == [20 * k] * 3
 
 
+def test_a_slow_reader_gets_every_frame_once(recording) -> None:  # type: ignore[no-untyped-def]
+    """The pipeline plays the file in real time until open() switches it off; the rewind there
+    replays what a slow reader would have lost, and the replayed duplicates are skipped."""
+    path, _ = recording
+    for _ in range(4):  # the loss was a race: about two plays in five lost 2-3 frames
+        numbers = []
+        with create_camera("d435", playback=path) as cam:
+            for f in cam:
+                numbers.append(f.meta["frame_number"])
+                time.sleep(0.05)  # slower than the recording's 30 fps
+            assert numbers == sorted(set(numbers)) and len(numbers) == stored_frames(path)
+
+
 def test_walk_import_converts_a_db3(recording, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     path, written = recording
     assert main(["walk", "import", str(path), "--out", str(tmp_path / "w"), "-q"]) == 0
     walk = Walk.open(tmp_path / "w")
-    assert len(walk) >= len(written) - 2 and walk.meta.camera.profile == "d435"
-    f = walk.frame(0)
-    # playback may skip the first frame; recorded frame k carries a +k mm offset
-    k = round(float(np.nanmedian(f.depth - written[0].astype(np.float32) * 0.001)) * 1000)
-    assert 0 <= k < len(written)
-    assert (
-        np.nanmax(np.abs(f.depth[1:] - written[k][1:].astype(np.float32) * 0.001)) <= 0.0005 + 1e-6
-    )
+    assert len(walk) == stored_frames(path) and walk.meta.camera.profile == "d435"
+    ks = [offset_mm(walk.frame(i).depth, written) for i in range(len(walk))]
+    assert ks == sorted(set(ks)) and ks[0] >= 0 and ks[-1] < len(written)
+    for i in (0, len(walk) - 1):
+        expected = written[ks[i]][1:].astype(np.float32) * 0.001
+        assert np.nanmax(np.abs(walk.frame(i).depth[1:] - expected)) <= 0.0005 + 1e-6
 
 
 def test_missing_recording_is_a_clear_error(tmp_path: Path) -> None:
