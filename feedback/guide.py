@@ -1,7 +1,7 @@
 """One guidance step, the same in the live loop, `assist profile try` and the feedback benchmark.
 
-`RoleMasks` are what the planner needs from perception: the walkable, curb, obstacle and road
-pixels of a frame, made from a segmentation (`from_segmentation`, the model's output) or from a
+`RoleMasks` are what the planner needs from perception: the walkable, curb, obstacle, road and
+painted-crossing pixels of a frame, made from a segmentation (`from_segmentation`, the model's output) or from a
 walk's ground-truth labels (`from_labels`). `Guide.step` takes a frame and its masks (or None
 when perception failed for it, with the reason a `lost` cue would give) and runs the planner
 (`plan`, with the IMU's gravity while `GravityCheck` trusts it), the bearing `Tracker` and the
@@ -30,19 +30,27 @@ class RoleMasks:
     curb: np.ndarray
     obstacle: np.ndarray
     road: np.ndarray
+    crossing: np.ndarray | None = None  # None: the label set has no crosswalk class
 
     @classmethod
     def from_segmentation(cls, seg: Any) -> RoleMasks:
         """From `assist.runtime.Segmentation` (or anything with its masks, classes, labels)."""
-        road = [c.id for c in seg.labels.classes if c.name == "road"]
-        return cls(seg.traversable, seg.curb, seg.obstacle, np.isin(seg.classes, road))
+        road, crossing = _named(seg.classes, seg.labels)
+        return cls(seg.traversable, seg.curb, seg.obstacle, road, crossing)
 
     @classmethod
     def from_labels(cls, ids: np.ndarray, labels: LabelSet) -> RoleMasks:
         """From a class-id image of label set `labels` (a walk's ground truth)."""
         role = {r: np.isin(ids, labels.role_ids(r)) for r in ("traversable", "curb", "obstacle")}
-        road = [c.id for c in labels.classes if c.name == "road"]
-        return cls(role["traversable"], role["curb"], role["obstacle"], np.isin(ids, road))
+        road, crossing = _named(ids, labels)
+        return cls(role["traversable"], role["curb"], role["obstacle"], road, crossing)
+
+
+def _named(ids: np.ndarray, labels: LabelSet) -> tuple[np.ndarray, np.ndarray | None]:
+    """The road mask, and the crosswalk mask where the label set has that class."""
+    names = {c.name: c.id for c in labels.classes}
+    road = np.isin(ids, [names["road"]] if "road" in names else [])
+    return road, (ids == names["crosswalk"]) if "crosswalk" in names else None
 
 
 class Guide:
@@ -68,6 +76,7 @@ class Guide:
             masks.road,
             f.imu.gravity if f.imu else None,
             noise=DepthNoise.from_meta(f.meta),
+            crossing=masks.crossing,
         )
         why = self.gravity.update(scene)
         if why is not None:

@@ -12,7 +12,9 @@ Pure functions plus a small temporal filter; no I/O. Steps:
    against sidewalk, and crossing curbs.
 4. Hazards: curbs from the curb class, and height steps of 8 cm or more (up or down) between
    neighbouring cells along the walking direction, as drop-offs or steps; obstacles in the body
-   corridor with their nearest distance and bearing.
+   corridor with their nearest distance and bearing. A step whose edge and far side both lie on
+   a painted crossing (the crosswalk class) is not one: the paint lies flat on the road, and
+   its bars, edges along the image rows, are where stereo matching fails (docs/cameras.md).
 5. `Tracker` smooths the bearing with hysteresis so guidance does not jitter.
 
 `depth_hazards` is step 4 from depth alone, against an earlier frame's ground plane: the live
@@ -131,6 +133,9 @@ class Scene:
     gravity_off_deg: float | None = None
     # Share of the walkable way along the best bearing that is road (0-1; 0 without a road mask).
     road_share: float = 0.0
+    # The grid cells (n_f x n_x) whose ground is mostly painted crossing (None without the mask),
+    # for `depth_hazards` on the frames before the next full plan.
+    painted: np.ndarray | None = None
 
     def nearest(self, kind: str) -> Hazard | None:
         return nearest_hazard(self.hazards, kind)
@@ -203,9 +208,11 @@ def plan(
     gravity: np.ndarray | None = None,
     cfg: PlannerConfig | None = None,
     noise: DepthNoise | None = None,
+    crossing: np.ndarray | None = None,
 ) -> Scene:
-    """One frame. depth: float32 HxW metres (NaN invalid); masks: bool HxW; noise: the depth
-    map's noise when it is known (stereo backends), which raises the step threshold with range."""
+    """One frame. depth: float32 HxW metres (NaN invalid); masks: bool HxW (`crossing`: the
+    painted crossing); noise: the depth map's noise when it is known (stereo backends), which
+    raises the step threshold with range."""
     cfg = cfg or PlannerConfig()
     s = cfg.stride
     if s > 1:
@@ -213,6 +220,7 @@ def plan(
         curb = None if curb is None else curb[::s, ::s]
         obstacle = None if obstacle is None else obstacle[::s, ::s]
         road = None if road is None else road[::s, ::s]
+        crossing = None if crossing is None else crossing[::s, ::s]
     bearings = np.arange(-cfg.field_deg + cfg.bin_deg / 2, cfg.field_deg, cfg.bin_deg)
     none = Scene(False, None, bearings, np.zeros(len(bearings)), None, [], 0.0, True)
     valid, pts = _points(depth, K, cfg)
@@ -258,6 +266,9 @@ def plan(
     if road is not None:
         road_cells.reshape(-1)[cell[ground_px & road[valid]]] = True
     hcell = _cell_heights(hgt, cell, seen_ground, n_f, n_x)
+    painted = None if crossing is None else _painted(cell, seen_ground, crossing[valid], size)
+    if painted is not None:
+        painted = painted.reshape(n_f, n_x)
     free &= ~occ
     # polar free space along rays from the walker's feet (grid origin: x = 0, f = 0), all bearings
     # at once. The camera never sees its own feet: unseen cells before the first seen one are
@@ -301,11 +312,21 @@ def plan(
     no_path = not np.isfinite(score).any()
     j = int(np.argmax(score))
     best = None if no_path else float(bearings[j])
-    hazards = _hazards(cfg, occ, curb_cells, hcell, n_x, _step_rows(cfg, n_f, plane, noise))
+    steps_thr = _step_rows(cfg, n_f, plane, noise)
+    hazards = _hazards(cfg, occ, curb_cells, hcell, n_x, steps_thr, painted)
     lower = valid[valid.shape[0] // 2 :]
     confidence = float(min(1.0, plane.inliers / max(len(sample), 1)) * lower.mean())
     share = 0.0 if best is None else float(road_share[j])
-    return Scene(True, plane, bearings, free_m, best, hazards, confidence, no_path, off, share)
+    return Scene(
+        True, plane, bearings, free_m, best, hazards, confidence, no_path, off, share, painted
+    )
+
+
+def _painted(cell: np.ndarray, seen: np.ndarray, crossing: np.ndarray, size: int) -> np.ndarray:
+    """Flat bool grid: cells where more than half of the `seen` ground points are crossing."""
+    everything = np.bincount(cell[seen], minlength=size)
+    paint = np.bincount(cell[seen & crossing], minlength=size)
+    return 2 * paint > everything
 
 
 def _points(depth: np.ndarray, K: Intrinsics, cfg: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -357,6 +378,7 @@ def depth_hazards(
     gravity: np.ndarray | None = None,
     cfg: PlannerConfig | None = None,
     noise: DepthNoise | None = None,
+    painted: np.ndarray | None = None,
 ) -> list[Hazard]:
     """Obstacles, drop-offs and steps in the walking corridor from depth alone.
 
@@ -364,7 +386,9 @@ def depth_hazards(
     every frame from a live camera: the ground is the plane of a recent full plan
     (re-oriented by this frame's gravity when the IMU gives it, so a nod of the head does not
     tilt it), and the cells, thresholds and step rules are the planner's own (`plan` step 4),
-    without the segmentation (no curb class, no obstacle class: only geometry).
+    without the segmentation (no curb class, no obstacle class: only geometry), except that
+    the recent plan's painted-crossing cells (`Scene.painted`) still hold no step: at walking
+    pace the grid moves by about a cell between frames.
     """
     cfg = cfg or PlannerConfig()
     if gravity is not None:
@@ -376,7 +400,7 @@ def depth_hazards(
     hcell = _cell_heights(hgt, cell, inside & (np.abs(hgt) < 0.5), n_f, n_x)
     hcell[occ] = np.nan  # an obstacle's foot is no step
     steps = _step_rows(cfg, n_f, plane, noise)
-    return _hazards(cfg, occ, np.zeros((n_f, n_x), bool), hcell, n_x, steps)
+    return _hazards(cfg, occ, np.zeros((n_f, n_x), bool), hcell, n_x, steps, painted)
 
 
 def _step_rows(cfg: PlannerConfig, n_f: int, plane: Plane, noise: DepthNoise | None) -> np.ndarray:
@@ -461,6 +485,7 @@ def _hazards(
     hcell: np.ndarray,
     n_x: int,
     step_rows: np.ndarray,
+    painted: np.ndarray | None = None,
 ) -> list[Hazard]:
     out: list[Hazard] = []
     corridor = math.ceil(cfg.corridor_half_m / cfg.cell_m)
@@ -504,9 +529,16 @@ def _hazards(
         if len(beyond) == 0:
             continue
         diffs = colh[beyond] - colh[i]
-        step = float(diffs[int(np.argmax(np.abs(diffs)))])
+        far = int(np.argmax(np.abs(diffs)))
+        step = float(diffs[far])
         if abs(step) < thr[i, 0]:
             continue
+        if (
+            painted is not None
+            and painted[edge, col + band.start]
+            and painted[beyond[far], col + band.start]
+        ):
+            continue  # paint on the road: a depth error (module docstring, step 4)
         d, b = _cell_polar(cfg, edge, int(col) + band.start)
         out.append(Hazard("dropoff" if step < 0 else "step", float(d), float(b), step))
     # obstacles and curbs: the nearest cell; steps: robust over the corridor columns that saw

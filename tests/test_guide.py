@@ -26,8 +26,9 @@ def test_masks_from_labels_and_from_a_segmentation_agree() -> None:
     assert ids is not None
     a = RoleMasks.from_labels(ids, load_label_set("assist"))
     b = RoleMasks.from_segmentation(Seg(ids))
-    for k in ("traversable", "curb", "obstacle", "road"):
+    for k in ("traversable", "curb", "obstacle", "road", "crossing"):
         assert np.array_equal(getattr(a, k), getattr(b, k)), k
+    assert a.crossing is not None and np.array_equal(a.crossing, ids == 3)  # the crosswalk id
     assert a.road.any() or a.traversable.any()
 
 
@@ -50,6 +51,7 @@ def test_a_walk_guided_step_by_step_says_what_plan_track_schedule_say() -> None:
             m.obstacle,
             m.road,
             f.imu.gravity if f.imu else None,
+            crossing=m.crossing,
         )
         if ref.ok:
             ref.best_bearing_deg = tracker.update(ref)

@@ -110,6 +110,32 @@ def test_drop_off_ahead_from_depth_alone() -> None:
     assert s.free_m[len(s.free_m) // 2] < 2.7  # the walkable distance ends at the edge
 
 
+def test_a_drop_inside_a_painted_crossing_is_no_drop_but_one_onto_it_is() -> None:
+    """Stereo on a zebra crossing's bars can show a drop that is not there: a height step whose
+    edge and far side are both crossing is dropped; the curb down onto a crossing is kept."""
+    depth, trav, _curb, _obst, g = scene(drop_y=2.5)
+    assert plan(depth, K, trav, None, None, gravity=g, crossing=None).nearest("dropoff")
+    inside = plan(depth, K, trav, None, None, gravity=g, crossing=trav)
+    assert inside.nearest("dropoff") is None and inside.painted is not None
+    assert inside.painted.any()
+    # the crossing starts beyond the edge: the walker steps down onto it
+    _rx, ry = K.rays()
+    c, sn = math.cos(PITCH), math.sin(PITCH)
+    forward = np.nan_to_num(depth) * (c - sn * ry)  # distance along the ground, +y
+    onto = plan(depth, K, trav, None, None, gravity=g, crossing=trav & (forward > 2.6))
+    d = onto.nearest("dropoff")
+    assert d is not None and abs(d.distance_m - 2.5) < 0.2
+
+
+def test_depth_alone_keeps_the_last_plans_painted_cells() -> None:
+    depth, trav, curb, obst, g = scene(drop_y=2.5)
+    s = plan(depth, K, trav, curb, obst, gravity=g, crossing=trav)
+    assert s.plane is not None and s.painted is not None
+    drops = [h.kind for h in depth_hazards(depth, K, s.plane, g)]
+    assert "dropoff" in drops
+    assert "dropoff" not in [h.kind for h in depth_hazards(depth, K, s.plane, g, painted=s.painted)]
+
+
 def test_curb_ahead_from_the_curb_class_and_from_depth() -> None:
     depth, trav, curb, obst, g = scene(drop_y=2.5, drop_m=-0.15)  # a curb up onto a sidewalk
     assert curb.any()

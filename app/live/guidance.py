@@ -102,6 +102,7 @@ class Guidance:
         self.last_good_wall: float | None = None  # when the last usable scene came (clock)
         self.last_good_t = 0.0  # and its session time
         self.last_plane: Plane | None = None  # its ground plane
+        self.last_painted: np.ndarray | None = None  # and its painted-crossing cells
         self.caption, self.caption_until = "", -1.0
         self.stamps = Stamps(report.lock)  # frame index -> capture stamp (recent frames)
         self._tick_cues: set[int] = set()  # cues the watchdog made, with no frame of their own
@@ -133,6 +134,7 @@ class Guidance:
         if scene is not None and scene.ok:
             self.last_good_wall, self.last_good_t = now, t
             self.last_plane = scene.plane
+            self.last_painted = scene.painted
         # sounds go out now: at the frame's time for --fast replay, else the wall's
         t_out = t if o.fast else self.session_now()
         for c in new:
@@ -193,6 +195,7 @@ class Guidance:
             plane,
             f.imu.gravity if f.imu else None,
             noise=DepthNoise.from_meta(f.meta),
+            painted=self.last_painted,
         )
         counts["depth_checks"] += 1
         self.stamps.note(f.index, job.cap)
