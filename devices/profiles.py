@@ -98,6 +98,10 @@ class Stereo:
     # Width of the window (twice as tall) that averages agreeing disparities, undoing the
     # matcher's sub-pixel terraces on the ground (1: off).
     smooth_px: int = spec(default=7, range=(1, 31), unit="px")
+    # The 3way paths' pull towards the rows above, undone: each disparity gains this many rows
+    # times its smoothed vertical gradient (`assist bench --suite stereo`; 0: off). hh4 and hh
+    # have no pull and take no correction.
+    pull_rows: float = spec(default=1.5, range=(0.0, 5.0), unit="px")
     # Gaussian blur of both eyes before matching, against sensor noise (0: off).
     blur_px: float = spec(default=0.8, range=(0.0, 3.0), unit="px")
     # Typical disparity error of the matcher (`assist bench --suite stereo` measures it); the

@@ -368,6 +368,8 @@ class StereoMatcher:
         m.setDisp12MaxDiff(s.lr_max_diff)
         self.matcher = m
         self.smooth = (s.smooth_px | 1, (s.smooth_px * 2) | 1) if s.smooth_px > 1 else None
+        three_way = s.matcher == "sgbm" and s.sgbm_paths == "3way"
+        self.pull_rows = s.pull_rows if three_way else 0.0
         self.num_disparities = n
         self.margin = block // 2 + 1
         self.blur_px = s.blur_px
@@ -388,7 +390,24 @@ class StereoMatcher:
         valid[:, -m:] = False
         if self.smooth is not None:
             disp = self._smooth(disp, valid)
+        if self.pull_rows:
+            disp = self._unpull(disp, valid)
         disp[~valid] = np.nan
+        return disp
+
+    def _unpull(self, disp: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """Undo the pull of 3way's one vertical path, which runs down the image only.
+
+        Its costs reach each pixel from the rows above, so on a surface whose disparity changes
+        down the image (the ground: it grows by baseline / camera height per row) each estimate
+        lands where the rows `pull_rows` above would be, short by that many rows times the
+        vertical gradient; depth comes out long. The gradient is taken over a 9 px window and
+        used only where it is gentle (below 0.2 px per row), which keeps depth edges as they are.
+        """
+        x = np.where(valid, disp, np.float32(0))
+        gy = cv2.blur(cv2.Sobel(x, cv2.CV_32F, 0, 1, ksize=3, scale=1 / 8), (9, 9))
+        use = valid & (np.abs(gy) < 0.2)
+        np.copyto(disp, disp + np.float32(self.pull_rows) * gy, where=use)
         return disp
 
     def _smooth(self, disp: np.ndarray, valid: np.ndarray) -> np.ndarray:

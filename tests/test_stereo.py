@@ -212,14 +212,21 @@ def test_backend_depth_matches_the_world(stereo_walk: Path) -> None:
     assert errors_cv == pytest.approx(errors, abs=1e-6)
 
 
-def test_four_paths_take_the_pull_off_the_ground(stereo_walk: Path) -> None:
+def test_the_pull_of_3way_is_undone_and_four_paths_have_none(stereo_walk: Path) -> None:
     # 3way's vertical paths only run down the image: the ground's disparities are pulled
-    # towards the farther rows above, so its depth comes out long; four paths do not pull
-    three = accuracy(stereo_walk, stereo_walk / "SN1000.conf")
-    four = accuracy(stereo_walk, stereo_walk / "SN1000.conf", paths="hh4")
+    # towards the farther rows above, so its depth comes out long; the backend undoes that
+    # (stereo.pull_rows), and four paths do not pull
+    calib = stereo_walk / "SN1000.conf"
+    pulled = accuracy(stereo_walk, calib, pull_rows=0.0)
+    three = accuracy(stereo_walk, calib)
+    four = accuracy(stereo_walk, calib, paths="hh4")
     assert four["sgbm_paths"] == "hh4" and three["sgbm_paths"] == "3way"  # the default: 3way
-    bias3, bias4 = (r["median_error_pct"]["2-3 m"] for r in (three, four))
-    assert bias3 > 0.4 and abs(bias4) < 0.3 and bias3 - bias4 > 0.4, (bias3, bias4)
+    assert three["pull_rows"] > 0 and four["pull_rows"] == 0.0  # hh4 takes no correction
+    bias0, bias3, bias4 = (r["median_error_pct"]["2-3 m"] for r in (pulled, three, four))
+    assert bias0 > 0.4 and abs(bias4) < 0.3 and bias0 - bias4 > 0.4, (bias0, bias4)
+    assert abs(bias3) < bias0 - 0.3, (bias0, bias3)
+    err0, err3 = (r["median_abs_error_pct"]["2-3 m"] for r in (pulled, three))
+    assert err3 < err0, (err0, err3)
 
 
 def test_rotation_between_the_eyes_is_rectified(rotated_walk: Path, tmp_path: Path) -> None:

@@ -67,17 +67,19 @@ def _key(name: str, scale: float = 1.0) -> Callable[[Any], float | None]:
 
 
 def _stereo(key: str, bin_m: str | None = None) -> Callable[[Any], float | None]:
-    """A figure of the default matching width and paths in an `assist bench --suite stereo`
-    file (files from before the paths were benched have one row per width)."""
+    """A figure of the default matching width, paths and pull correction in an `assist bench
+    --suite stereo` file (files from before the paths or the correction were benched have one
+    row per width, or no pull_rows)."""
 
     def read(d: dict[str, Any]) -> float | None:
-        paths = d.get("default_paths")
+        paths, pull = d.get("default_paths"), d.get("default_pull_rows")
         row = next(
             (
                 r
                 for r in d.get("rows", [])
                 if r["width"] == d.get("default_width")
                 and (paths is None or r.get("sgbm_paths") == paths)
+                and (pull is None or r.get("pull_rows") == pull)
             ),
             None,
         )

@@ -4,7 +4,8 @@ A synthetic ZED Mini walk is rendered as a stereo pair (VGA eyes, lossless side-
 calibration in Stereolabs' format) and played through the `zedmini-uvc` backend at several
 matching widths, then at the default width with the other semi-global matching paths
 (`stereo.sgbm_paths`). For each case it reports, against the world's true depth seen through
-the same rectification: the median absolute depth error as a share of range per 1 m bin from 1
+the same rectification (the default case again without 3way's pull correction,
+`stereo.pull_rows`, shows what that correction does): the median absolute depth error as a share of range per 1 m bin from 1
 to 5 m and its signed median (a bias: positive where depth comes out long), the share of
 ground pixels (walkable and curb classes) within 5 m that have a depth, the disparity error on
 that ground as a robust standard deviation (the profile's
@@ -38,12 +39,17 @@ BINS_M = (1, 2, 3, 4)  # lower edges of the 1 m range bins
 
 
 def accuracy(
-    pair: Path, calibration: Path, width: int | None = None, paths: str | None = None
+    pair: Path,
+    calibration: Path,
+    width: int | None = None,
+    paths: str | None = None,
+    pull_rows: float | None = None,
 ) -> dict[str, Any]:
-    """Depth errors, ground coverage and time of the backend on a rendered stereo pair; `width`
-    and `paths` override the profile's matching width and semi-global matching paths."""
+    """Depth errors, ground coverage and time of the backend on a rendered stereo pair; `width`,
+    `paths` and `pull_rows` override the profile's matching width, semi-global matching paths
+    and pull correction."""
     profile = load_profile("zedmini")
-    changes: dict[str, Any] = {"width": width, "sgbm_paths": paths}
+    changes: dict[str, Any] = {"width": width, "sgbm_paths": paths, "pull_rows": pull_rows}
     changes = {k: v for k, v in changes.items() if v is not None}
     if changes:
         profile = dataclasses.replace(
@@ -82,6 +88,7 @@ def accuracy(
         "height": size[1],
         "matcher": profile.stereo.matcher,
         "sgbm_paths": profile.stereo.sgbm_paths,
+        "pull_rows": cam.matcher.pull_rows,
         "frames": len(valid),
         "median_abs_error_pct": _median_pct(errs, np.abs),
         # the same errors with their sign: a bias (depth too long: positive)
@@ -139,15 +146,18 @@ def run(
     other_paths: tuple[str, ...] = ("hh4",),
 ) -> dict[str, Any]:
     """Render one stereo walk and measure the backend at each matching width, then at the
-    default width with each of `other_paths` instead of the profile's matching paths."""
+    default width without the pull correction and with each of `other_paths` instead of the
+    profile's matching paths."""
     default_width = load_profile("zedmini").stereo.width
-    cases = [(w, None) for w in widths] + [(default_width, p) for p in other_paths]
+    cases: list[dict[str, Any]] = [{"width": w} for w in widths]
+    cases += [{"width": default_width, "pull_rows": 0.0}]
+    cases += [{"width": default_width, "paths": p} for p in other_paths]
     with tempfile.TemporaryDirectory(prefix="assist-stereo-bench-") as tmp:
         pair = Path(tmp) / "pair"
         render_stereo_walk(pair, "zedmini", seed, frames, progress=progress)
         rows = [
-            accuracy(pair, pair / "SN1000.conf", w, paths)
-            for w, paths in tqdm(cases, desc="stereo bench", unit="case", disable=not progress)
+            accuracy(pair, pair / "SN1000.conf", **case)
+            for case in tqdm(cases, desc="stereo bench", unit="case", disable=not progress)
         ]
     return {
         "suite": "stereo",
@@ -157,13 +167,14 @@ def run(
         "frames": frames,
         "default_width": default_width,
         "default_paths": load_profile("zedmini").stereo.sgbm_paths,
+        "default_pull_rows": load_profile("zedmini").stereo.pull_rows,
         "rows": rows,
     }
 
 
 def report(res: dict[str, Any]) -> str:
     lines = [
-        f"{'size':>9} {'paths':>5} "
+        f"{'size':>9} {'paths':>5} {'pull':>4} "
         + " ".join(f"{k:>8}" for k in res["rows"][0]["median_abs_error_pct"])
         + f" {'bias 4-5':>8} {'ground<5m':>9} {'disp sd':>7} {'ms med':>7} {'ms p90':>7}"
         + f" {'in read()':>9}"
@@ -175,10 +186,15 @@ def report(res: dict[str, Any]) -> str:
         )
         bias = r["median_error_pct"].get("4-5 m")
         bias_s = f"{bias:>+7.2f}%" if bias is not None else f"{'-':>8}"
-        default = r["width"] == res["default_width"] and r["sgbm_paths"] == res["default_paths"]
+        pull = r.get("pull_rows", 0.0)
+        default = (r["width"], r["sgbm_paths"], pull) == (
+            res["default_width"],
+            res["default_paths"],
+            res.get("default_pull_rows", 0.0),
+        )
         mark = " (default)" if default else ""
         lines.append(
-            f"{r['width']:>4}x{r['height']:<4} {r['sgbm_paths']:>5} {errs} {bias_s} "
+            f"{r['width']:>4}x{r['height']:<4} {r['sgbm_paths']:>5} {pull:>4.1f} {errs} {bias_s} "
             f"{r['ground_valid_within_5m_pct']:>8.1f}% {r['disparity_sigma_px']:>5.2f}px "
             f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f} {r['ms_in_backend_median']:>9.1f}{mark}"
         )
