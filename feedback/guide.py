@@ -1,11 +1,12 @@
 """One guidance step, the same in the live loop, `assist profile try` and the feedback benchmark.
 
 `RoleMasks` are what the planner needs from perception: the walkable, curb, obstacle, road and
-painted-crossing pixels of a frame, made from a segmentation (`from_segmentation`, the model's output) or from a
-walk's ground-truth labels (`from_labels`). `Guide.step` takes a frame and its masks (or None
-when perception failed for it, with the reason a `lost` cue would give) and runs the planner
-(`plan`, with the IMU's gravity while `GravityCheck` trusts it), the bearing `Tracker` and the
-cue `Scheduler`: the scene and the new cues come back; rendering them is the caller's.
+painted-crossing pixels of a frame, made from a segmentation (`from_segmentation`, the model's
+output) or from a walk's ground-truth labels (`from_labels`). `Guide.step` takes a frame and its
+masks (or None when perception failed for it, with the reason a `lost` cue would give) and runs
+the planner (`plan`, with the IMU's gravity while `GravityCheck` trusts it), the bearing
+`Tracker` and the cue `Scheduler`: the scene and the new cues come back; rendering them is the
+caller's.
 """
 
 from __future__ import annotations

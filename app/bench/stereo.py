@@ -3,16 +3,15 @@
 A synthetic ZED Mini walk is rendered as a stereo pair (VGA eyes, lossless side-by-side video,
 calibration in Stereolabs' format) and played through the `zedmini-uvc` backend at several
 matching widths, then at the default width with the other semi-global matching paths
-(`stereo.sgbm_paths`). For each case it reports, against the world's true depth seen through
-the same rectification (the default case again without 3way's pull correction,
-`stereo.pull_rows`, shows what that correction does): the median absolute depth error as a share of range per 1 m bin from 1
-to 5 m and its signed median (a bias: positive where depth comes out long), the share of
-ground pixels (walkable and curb classes) within 5 m that have a depth, the disparity error on
-that ground as a robust standard deviation (the profile's
-`stereo.disparity_noise_px`, which the planner's step threshold uses, comes from it), and the
-time of rectification + matching per frame (what the backend adds to a frame): timed on 30
-frames decoded beforehand with nothing beside it, and, for comparison, as the backend's own
-read() saw it while decoding the video.
+(`stereo.sgbm_paths`). For each case it reports, against the world's true depth seen through the
+same rectification (the default case again without 3way's pull correction, `stereo.pull_rows`,
+shows what that correction does): the median absolute depth error as a share of range per 1 m
+bin from 1 to 5 m and its signed median (a bias: positive where depth comes out long), the share
+of ground pixels (walkable and curb classes) within 5 m that have a depth, the disparity error
+on that ground as a robust standard deviation (the profile's `stereo.disparity_noise_px`, which
+the planner's step threshold uses, comes from it), and the time of rectification + matching per
+frame (what the backend adds to a frame): timed on 30 frames decoded beforehand with nothing
+beside it, and, for comparison, as the backend's own read() saw it while decoding the video.
 """
 
 from __future__ import annotations
