@@ -129,7 +129,9 @@ class Scheduler:
         distance: float | None,
         text: str,
         priority: int | None = None,
-    ) -> None:
+    ) -> bool:
+        """Say a cue unless it would overlap a cue still being spoken that it does not outrank;
+        False when held back, so the caller keeps it armed and it comes once it is due again."""
         prio = PRIORITY[kind] if priority is None else priority
         busy = t < self._speech_until
         last = self.last_cue
@@ -140,12 +142,13 @@ class Scheduler:
             and (prio < last.priority or (prio == 0 and kind != last.kind))
         )
         if busy and not interrupt:
-            return  # no overlapping speech: it will be cued again when due
+            return False  # no overlapping speech
         cue = Cue(t, frame, kind, bearing, distance, text, prio, interrupt)
         out.append(cue)
         self.last_cue = cue
         self._last_time[kind] = t
         self._speech_until = t + self._speech_s(text)
+        return True
 
     def _due(self, kind: str, t: float, interval: float) -> bool:
         return t - self._last_time.get(kind, -1e9) >= interval
@@ -217,9 +220,10 @@ class Scheduler:
                 )
                 if p.verbosity >= 1:
                     text += ", " + direction_words(hz.bearing_deg, p.direction_style)
-                self._emit(out, t_s, frame, kind, hz.bearing_deg, hz.distance_m, text)
-                self._armed[kind] = False
-                warned = True
+                # held back while another cue is spoken, it stays armed and comes when due
+                if self._emit(out, t_s, frame, kind, hz.bearing_deg, hz.distance_m, text):
+                    self._armed[kind] = False
+                    warned = True
         return warned
 
     def update_hazards(self, t_s: float, frame: int, hazards: list[Hazard]) -> list[Cue]:
@@ -245,8 +249,8 @@ class Scheduler:
         """`stop` (once until the way is clear again), for an obstacle or no safe path."""
         if self._armed["stop"]:
             bearing, dist = (ob.bearing_deg, ob.distance_m) if ob is not None else (None, None)
-            self._emit(out, t_s, frame, "stop", bearing, dist, "stop")
-            self._armed["stop"] = False
+            if self._emit(out, t_s, frame, "stop", bearing, dist, "stop"):
+                self._armed["stop"] = False
         self.state = State.STOPPED
 
     def update(
@@ -305,10 +309,9 @@ class Scheduler:
             changed = self._last_bearing is None or abs(b - self._last_bearing) >= 15.0
             if changed or p.verbosity >= 3:
                 free = float(scene.free_m[int(abs(scene.bearings_deg - b).argmin())])
-                self._emit(
-                    out, t_s, frame, "direction", b, free, direction_words(b, p.direction_style)
-                )
-                self._last_bearing = b
+                words = direction_words(b, p.direction_style)
+                if self._emit(out, t_s, frame, "direction", b, free, words):
+                    self._last_bearing = b
         if (
             b is not None
             and p.verbosity >= 3

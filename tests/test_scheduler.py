@@ -73,6 +73,20 @@ def test_stop_outranks_and_interrupts_a_direction() -> None:
     assert s.update(0.4, 2, sc(hazards=[Hazard("obstacle", 0.6, 0.0)])) == []  # said once
 
 
+def test_a_curb_held_back_by_a_stop_still_being_spoken_comes_after_it() -> None:
+    """A warning that cannot be said while another cue plays is not used up: it comes as soon
+    as the speech ends (it used to be disarmed and never said)."""
+    s = Scheduler(load_feedback_profile("default"))
+    curb = Hazard("curb", 2.6, 0.0)
+    scenes = [sc(hazards=[Hazard("obstacle", 0.8, 0.0), curb])]  # a stop, then the curb
+    scenes += [sc(hazards=[Hazard("curb", 2.6 - 0.05 * k, 0.0)]) for k in range(20)]
+    cues = run(s, scenes)
+    assert [c.kind for c in cues][:2] == ["stop", "curb"], [c.kind for c in cues]
+    stop, warn = cues[0], cues[1]
+    assert warn.t_s >= stop.t_s + s._speech_s(stop.text) - 1e-9  # after it, not over it
+    assert warn.t_s < 1.0  # within a second of the curb being confirmed
+
+
 def test_no_overlapping_speech_and_direction_rate_limit() -> None:
     s = Scheduler(load_feedback_profile("default"))
     scenes = [
