@@ -164,8 +164,13 @@ def test_a_render_writes_video_sound_captions_and_the_leads_follow_warn_m(
     done = [_wait(client, j["id"]) for j in jobs]
     assert [d["state"] for d in done] == ["done", "done"], done
     assert done[0]["done_frames"] == done[0]["total_frames"] == 105
-    lead = [min(w["lead_distance_m"] for w in d["stats"]["warnings"]) for d in done]
-    assert lead[1] > lead[0] + 1.0  # warned earlier with the larger warning distance
+    # the first curb warning comes earlier with the larger warning distance (later ones are
+    # the same curb again, once it re-arms)
+    lead = [
+        next(w["lead_distance_m"] for w in d["stats"]["warnings"] if w["kind"] == "curb")
+        for d in done
+    ]
+    assert lead[1] > lead[0] + 1.0, lead
     assert any(c["kind"] == "curb" for c in done[0]["cues"])
     base = f"/api/jobs/{done[0]['id']}/files"
     video = client.get(f"{base}/overlay.webm")
@@ -184,8 +189,13 @@ def test_a_render_writes_video_sound_captions_and_the_leads_follow_warn_m(
     assert client.get(f"{base}/walk.yaml").status_code == 404
     table = client.get(f"/api/compare?a={done[0]['id']}&b={done[1]['id']}").json()
     rows = {r["figure"]: r for r in table["rows"]}
-    assert rows["min warning lead (m)"]["b"] > rows["min warning lead (m)"]["a"]
-    assert {"cues", "cues_per_minute", "longest_silence_s"} <= set(rows)
+    # the larger warning distance says more (the curb from farther away, and again once it
+    # re-arms), and the table has both renders' figures side by side
+    assert rows["cues"]["b"] > rows["cues"]["a"]
+    assert rows["min warning lead (m)"]["a"] == min(
+        w["lead_distance_m"] for w in done[0]["stats"]["warnings"]
+    )
+    assert {"cues", "cues_per_minute", "longest_silence_s", "min warning lead (s)"} <= set(rows)
 
 
 def test_concurrent_renders_are_queued_in_order_and_none_is_lost(client: TestClient) -> None:
