@@ -152,6 +152,13 @@ def _shortest_lead(driver: WebDriver, side: str) -> float:
     return float(text.split("shortest lead ")[1].split(" m")[0])
 
 
+def _first_curb_lead(driver: WebDriver, side: str) -> float:
+    """The lead of the first curb warning on a side's timeline (its mark's accessible name)."""
+    marks = driver.find_elements(By.CSS_SELECTOR, f"#{side}-timeline button.mark")
+    name = next(m.accessible_name for m in marks if "curb warning" in (m.accessible_name or ""))
+    return float(name.split("lead ")[1].split(" m")[0])
+
+
 def _axe(driver: WebDriver) -> list[dict[str, Any]]:
     import axe_selenium_python
 
@@ -225,7 +232,10 @@ def test_a_trainer_fits_a_profile_in_the_page(
     assert curb and "lead" in curb[0].accessible_name
     shot("rendered-A")
     _rendered(browser, "B")
-    assert _shortest_lead(browser, "A") > _shortest_lead(browser, "B") + 1.0
+    # the curb is first warned from farther away (later warnings are the same curb again,
+    # once it re-arms, so the shortest lead says less); the stat line shows the shortest
+    assert _first_curb_lead(browser, "A") > _first_curb_lead(browser, "B") + 1.0
+    assert _shortest_lead(browser, "B") == _first_curb_lead(browser, "B")  # B warns it once
     # Watch and listen in sync: a cue mark seeks video and sound; playing keeps them together.
     curb[0].click()
     t_cue = float(curb[0].get_attribute("data-t"))
