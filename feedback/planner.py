@@ -266,9 +266,10 @@ def plan(
     if road is not None:
         road_cells.reshape(-1)[cell[ground_px & road[valid]]] = True
     hcell = _cell_heights(hgt, cell, seen_ground, n_f, n_x)
-    painted = None if crossing is None else _painted(cell, seen_ground, crossing[valid], size)
-    if painted is not None:
-        painted = painted.reshape(n_f, n_x)
+    paint = None if crossing is None else crossing[valid]
+    painted = None
+    if paint is not None and paint.any():  # most frames see no crossing: no grid to count
+        painted = _painted(cell, seen_ground, paint, size).reshape(n_f, n_x)
     free &= ~occ
     # polar free space along rays from the walker's feet (grid origin: x = 0, f = 0), all bearings
     # at once. The camera never sees its own feet: unseen cells before the first seen one are
