@@ -113,7 +113,10 @@ class RealSenseCamera(Camera):
             playback.set_real_time(self.realtime)
             if not self.realtime:
                 # the pipeline starts the file in real time, so frames dispatched before the
-                # switch may already be dropped; rewinding replays them (duplicates are skipped)
+                # switch may already be dropped: discard what it queued, then rewind and replay
+                # from the start (any duplicate still in flight is skipped)
+                while self._pipe.poll_for_frames():
+                    pass
                 playback.seek(datetime.timedelta(0))
         self.depth_scale = float(device.first_depth_sensor().get_depth_scale())
 
