@@ -102,7 +102,8 @@ class Stereo:
     # times its smoothed vertical gradient (`assist bench --suite stereo`; 0: off). hh4 and hh
     # have no pull and take no correction.
     pull_rows: float = spec(default=1.5, range=(0.0, 5.0), unit="px")
-    # Gaussian blur of both eyes before matching, against sensor noise (0: off).
+    # Gaussian blur of both eyes before matching, in pixels at the matching width, against
+    # sensor noise and, applied before the eyes are shrunk to that width, aliasing (0: off).
     blur_px: float = spec(default=0.8, range=(0.0, 3.0), unit="px")
     # Typical disparity error of the matcher (`assist bench --suite stereo` measures it); the
     # planner raises its step threshold with range by it, so noisy far ground is no drop-off.

@@ -19,6 +19,7 @@ planner takes the ground plane from depth alone. Each frame says which in `meta[
 
 from __future__ import annotations
 
+import collections
 import glob
 import os
 import time
@@ -46,6 +47,8 @@ ZED_IMU = (
     "ZED Mini IMU over USB HID (axes assumed, checked against the ground seen in depth every frame)"
 )
 
+
+STEREO_MS_KEPT = 1000
 
 #: Stereolabs' USB vendor id: the ZED's video, its HID sensors and its MCU report it.
 STEREOLABS_VENDOR = "2b03"
@@ -105,7 +108,8 @@ class SideBySideCamera(Camera):
         )
         self._cap: Any = None
         self._index = 0
-        self.stereo_ms: list[float] = []
+        # rectification + matching per frame (ms), the latest STEREO_MS_KEPT frames'
+        self.stereo_ms: collections.deque[float] = collections.deque(maxlen=STEREO_MS_KEPT)
         self._imu: Any = None  # a ZedImu, where the camera has one and it could be opened
         self._imu_note = NO_IMU
 
@@ -194,6 +198,13 @@ class SideBySideCamera(Camera):
                 )
             time.sleep(0.01)
 
+    def stereo(self, bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rectified left BGR image, depth in metres aligned to it) of one side-by-side frame."""
+        w = self.calib.size[0]
+        eyes = bgr[:, :w], bgr[:, w:]
+        grey = self.rectifier.grey_pair(*eyes, self.profile.stereo.blur_px)
+        return self.rectifier.left(eyes[0]), self.matcher.depth(*grey)
+
     def read(self) -> Frame:
         if self._cap is None:
             raise CameraError(f"{self.name} camera is not open; call open() first")
@@ -213,10 +224,7 @@ class SideBySideCamera(Camera):
                 f"(was {2 * w}x{h})"
             )
         t0 = time.perf_counter()
-        left, right = self.rectifier(bgr[:, :w], bgr[:, w:])
-        depth = self.matcher.depth(
-            cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
-        )
+        left, depth = self.stereo(bgr)
         stereo_ms = 1000 * (time.perf_counter() - t0)
         self.stereo_ms.append(stereo_ms)
         t_ns = round(k / self.fps * 1e9) if self._file else time.monotonic_ns()

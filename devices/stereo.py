@@ -316,14 +316,36 @@ class Rectifier:
             float(P1[1, 2]),
         )
         self.baseline_m = float(abs(P2[0, 3] / P2[0, 0]))
+        self.scale = out_size[0] / calib.size[0]
 
     def __call__(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rectified (left, right): uint8 HxW(x3) images at `out_size`."""
-        (l1, l2), (r1, r2) = self.maps
-        return (
-            cv2.remap(left, l1, l2, cv2.INTER_LINEAR),
-            cv2.remap(right, r1, r2, cv2.INTER_LINEAR),
-        )
+        return self.left(left), self.right(right)
+
+    def left(self, image: np.ndarray) -> np.ndarray:
+        """The left eye rectified to `out_size`."""
+        return cv2.remap(image, *self.maps[0], cv2.INTER_LINEAR)
+
+    def right(self, image: np.ndarray) -> np.ndarray:
+        """The right eye rectified to `out_size`."""
+        return cv2.remap(image, *self.maps[1], cv2.INTER_LINEAR)
+
+    def grey_pair(
+        self, left: np.ndarray, right: np.ndarray, blur_px: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Both eyes in grey, blurred and rectified to `out_size`, for matching.
+
+        The blur (a Gaussian of `blur_px` pixels of the rectified image) is applied at the eyes'
+        own resolution, before rectification shrinks them: shrinking a sharp image folds its
+        finest texture into coarser false texture (aliasing), differently in each eye, since
+        their pixels sample the scene at other sub-pixel offsets, and matching then locks onto
+        it. Blurring first removes that texture; the same blur after shrinking cannot.
+        """
+        grey = [cv2.cvtColor(e, cv2.COLOR_BGR2GRAY) if e.ndim == 3 else e for e in (left, right)]
+        if blur_px > 0:
+            sigma = blur_px / self.scale
+            grey = [cv2.GaussianBlur(g, (0, 0), sigma) for g in grey]
+        return self.left(grey[0]), self.right(grey[1])
 
 
 #: OpenCV's semi-global matching mode for each `Stereo.sgbm_paths`.
@@ -332,6 +354,10 @@ SGBM_PATHS = {
     "3way": cv2.STEREO_SGBM_MODE_SGBM_3WAY,
     "hh": cv2.STEREO_SGBM_MODE_HH,
 }
+
+
+#: How far (pixels) a disparity may be from its window's mean to be averaged with it.
+SMOOTH_GATE_PX = 0.5
 
 
 class StereoMatcher:
@@ -372,15 +398,13 @@ class StereoMatcher:
         self.pull_rows = s.pull_rows if three_way else 0.0
         self.num_disparities = n
         self.margin = block // 2 + 1
-        self.blur_px = s.blur_px
         self.fb = float(fx_px * baseline_m)
         self.range_m = range_m
 
     def disparity(self, left_grey: np.ndarray, right_grey: np.ndarray) -> np.ndarray:
-        """float32 HxW disparity in pixels of the rectified left image, NaN where unmatched."""
-        if self.blur_px > 0:
-            left_grey = cv2.GaussianBlur(left_grey, (0, 0), self.blur_px)
-            right_grey = cv2.GaussianBlur(right_grey, (0, 0), self.blur_px)
+        """float32 HxW disparity in pixels of the rectified left image, NaN where unmatched.
+
+        The images are matched as given: `Rectifier.grey_pair` makes them, blurred."""
         raw = self.matcher.compute(left_grey, right_grey)
         disp = raw.astype(np.float32) * np.float32(1 / 16)
         valid = raw > 0
@@ -411,19 +435,28 @@ class StereoMatcher:
         return disp
 
     def _smooth(self, disp: np.ndarray, valid: np.ndarray) -> np.ndarray:
-        """Average valid disparities over a window where they agree within one pixel.
+        """Average each valid disparity with the ones in its window that agree with it.
 
         Semi-global matching's sub-pixel estimates lock towards whole pixels, which turns a
         slanted plane (the ground: disparity affine in the pixel position) into terraces whose
         edges look like small steps. A symmetric average keeps an affine function as it is and
-        spreads the terraces out; the one-pixel gate keeps real depth edges."""
+        spreads the terraces out. Two passes keep depth edges: the first averages every valid
+        disparity of the window; the second only those within `SMOOTH_GATE_PX` of that first
+        mean, so the far side of an edge a pixel or more deep (the wall behind a car)
+        drops out of it, and a pixel takes the second mean only when it agrees with it as well.
+        """
         k = self.smooth
         assert k is not None
+        gate = np.float32(SMOOTH_GATE_PX)
         w = valid.astype(np.float32)
         num = cv2.boxFilter(cv2.multiply(disp, w), -1, k, borderType=cv2.BORDER_CONSTANT)
         den = cv2.boxFilter(w, -1, k, borderType=cv2.BORDER_CONSTANT)  # share of valid pixels
         mean = cv2.divide(num, cv2.max(den, 1e-6))
-        keep = (den >= 0.5) & (cv2.absdiff(mean, disp) < 1.0)
+        w2 = (valid & (cv2.absdiff(mean, disp) < gate)).astype(np.float32)
+        num = cv2.boxFilter(cv2.multiply(disp, w2), -1, k, borderType=cv2.BORDER_CONSTANT)
+        den2 = cv2.boxFilter(w2, -1, k, borderType=cv2.BORDER_CONSTANT)
+        mean = cv2.divide(num, cv2.max(den2, 1e-6))
+        keep = (den >= 0.5) & (den2 > 0) & (cv2.absdiff(mean, disp) < gate)
         np.copyto(disp, mean, where=keep & valid)
         return disp
 

@@ -421,3 +421,57 @@ def test_zed_serial_comes_from_sysfs(tmp_path: Path) -> None:
         (dev / "serial").write_text(serial + "\n")
     assert zed_serials(tmp_path) == ["12345678"]
     assert zed_serials(tmp_path / "missing") == []
+
+
+def test_smoothing_keeps_a_car_apart_from_the_wall_behind_it() -> None:
+    # a car 4.5 m out (3.3 px) before a wall at 8 m (1.8 px), both noisy: the smoothing must
+    # not average the two sides into each other near the edge, as one pass with a one-pixel
+    # gate did (its median error there was 0.39 px, the noise alone 0.07)
+    from devices.profiles import Stereo
+    from devices.stereo import StereoMatcher
+
+    rng = np.random.default_rng(3)
+    h, w = 120, 160
+    truth = np.where(np.arange(h)[:, None] < 60, 3.3, 1.8).astype(np.float32) * np.ones((1, w))
+    disp = (truth + rng.normal(0, 0.1, (h, w))).astype(np.float32)
+    matcher = StereoMatcher(Stereo(smooth_px=15, pull_rows=0.0), 350.0, 0.063, (0.2, 12.0))
+    out = matcher._smooth(disp.copy(), np.ones((h, w), bool))
+    near_edge = slice(45, 75)
+    err = float(np.median(np.abs(out[near_edge] - truth[near_edge])))
+    assert err < 0.12, err
+    # away from the edge the average takes the noise off
+    assert float(np.median(np.abs(out[10:40] - truth[10:40]))) < 0.03
+
+
+def test_the_eyes_are_blurred_before_they_are_shrunk() -> None:
+    # a fine random texture on a plane 3.4 px apart in the matched image: shrunk 1.5 times
+    # without blurring first, each eye's finest texture folds into a false coarser one (its
+    # pixels sample the plane at other sub-pixel offsets), and matching locks onto it
+    from devices.profiles import Stereo
+    from devices.stereo import Rectifier, StereoMatcher
+
+    rng = np.random.default_rng(5)
+    eye_w, eye_h, out_w = 672, 376, 448
+    texture = cv2.resize(rng.uniform(0, 255, (eye_h, eye_w + 64)), None, fx=1, fy=1)
+    shift_eye = 3.4 * eye_w / out_w  # the plane's disparity at the eyes' resolution
+    xs, ys = np.meshgrid(np.arange(eye_w, dtype=np.float32), np.arange(eye_h, dtype=np.float32))
+    texture = texture.astype(np.float32)
+    left = cv2.remap(texture, xs + 32, ys, cv2.INTER_CUBIC)
+    right = cv2.remap(texture, xs + 32 + np.float32(shift_eye), ys, cv2.INTER_CUBIC)
+    left, right = (np.clip(e, 0, 255).astype(np.uint8) for e in (left, right))
+    K = np.array([[350.0, 0, 335.5], [0, 350.0, 187.5], [0, 0, 1]])
+    calib = StereoCalibration(
+        (eye_w, eye_h), K, np.zeros(5), K, np.zeros(5), np.eye(3), np.array([-0.063, 0, 0])
+    )
+    rect = Rectifier(calib, (out_w, round(out_w * eye_h / eye_w / 2) * 2))
+    matcher = StereoMatcher(Stereo(pull_rows=0.0, smooth_px=1), 233.3, 0.063, (0.2, 12.0))
+
+    def error(grey: tuple[np.ndarray, np.ndarray]) -> float:
+        disp = matcher.disparity(*grey)[40:-40, 60:-60]
+        return float(np.nanmedian(np.abs(disp - 3.4)))
+
+    first = error(rect.grey_pair(left, right, blur_px=0.8))
+    after = error(
+        tuple(cv2.GaussianBlur(e, (0, 0), 0.8) for e in (rect.left(left), rect.right(right)))
+    )
+    assert first < 0.8 * after, (first, after)

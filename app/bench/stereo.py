@@ -79,7 +79,8 @@ def accuracy(
             for b in BINS_M:
                 sel = (gt >= b) & (gt < b + 1) & np.isfinite(frame.depth)
                 errs[b].append((frame.depth[sel] - gt[sel]) / gt[sel])
-        in_backend = cam.stereo_ms[2:] or cam.stereo_ms  # the first calls warm OpenCV up
+        timed = list(cam.stereo_ms)
+        in_backend = timed[2:] or timed  # the first calls warm OpenCV up
         ms = _time_stereo(cam, pair / "sbs.avi")
     size = cam.intrinsics.width, cam.intrinsics.height
     return {
@@ -124,14 +125,10 @@ def _time_stereo(cam: ZedUvcCamera, video: Path, frames: int = 30) -> list[float
             break
         sbs.append(bgr)
     cap.release()
-    w = cam.calib.size[0]
     ms = []
     for k, bgr in enumerate(sbs):
         t0 = time.perf_counter()
-        left, right = cam.rectifier(bgr[:, :w], bgr[:, w:])
-        cam.matcher.depth(
-            cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
-        )
+        cam.stereo(bgr)
         if k >= 2:  # the first calls warm OpenCV up
             ms.append(1000 * (time.perf_counter() - t0))
     return ms
