@@ -120,6 +120,16 @@ def test_a_clean_run_guides_and_never_says_lost(tmp_path: Path) -> None:
     )
 
 
+def test_glass_to_cue_counts_the_backends_stereo_matching(tmp_path: Path) -> None:
+    # the image existed before the backend matched the pair: every frame's feedback, and so
+    # its cues (stamped the same way), is that much later after the glass
+    plain, _, _ = run_with_faults(tmp_path / "plain", seconds=2.5)
+    stereo, _, _ = run_with_faults(tmp_path / "stereo", seconds=2.5, backend_ms=40.0)
+    f0, f1 = (s["stages_ms"]["glass_to_feedback"]["p50"] for s in (plain, stereo))
+    assert f1 - f0 == pytest.approx(40.0, abs=5.0), (f0, f1)
+    assert stereo["cues"] and stereo["glass_to_cue_ms"]["p50"] >= 40.0
+
+
 def test_camera_disconnect_says_lost_then_back_after_reopening(tmp_path: Path) -> None:
     summary, cues, shared = run_with_faults(tmp_path, seconds=3.5, disconnect=(1.0, 1.8))
     lost = _first(cues, "lost", 0.9)

@@ -1,6 +1,8 @@
 """The capture stage: read the camera, stamp each frame, hand it on; reopen a lost camera.
 
-Each frame is stamped when the camera delivers it. A full queue drops its oldest frame, so
+Each frame is stamped when the camera delivers it, less the time its backend spent computing
+it after the image arrived (a stereo backend's matching, `meta["stereo_ms"]`), so glass-to-cue
+counts that stage too. A full queue drops its oldest frame, so
 capture never waits and the model always gets the newest view; the depth-only check gets every
 frame. For `--fast` replay there is no glass to keep up with: the replay is read ahead
 losslessly and a frame counts as captured when the model takes it.
@@ -25,6 +27,12 @@ from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError
 from devices.recovery import Backoff
 from devices.walk import WalkError
+
+
+def _backend_s(frame: Frame) -> float:
+    """Seconds the camera's backend spent on `frame` after its image arrived (0 if unsaid)."""
+    ms = frame.meta.get("stereo_ms", 0.0)
+    return float(ms) / 1000.0 if isinstance(ms, (int, float)) and 0 < ms < 10_000 else 0.0
 
 
 class Capture(Stage):
@@ -127,7 +135,8 @@ class Capture(Stage):
             return self.out.put_wait(Job(frame, t_s=(frame.t_ns - t0_ns) * 1e-9), self.stop)
         now = self.clock.now()
         self.watch.last_frame = now
-        job = Job(frame, t_s=now - self.report.t_start, cap=now)
+        cap = now - _backend_s(frame)
+        job = Job(frame, t_s=now - self.report.t_start, cap=cap)
         self.out.put(job)
         self.depth_out.put(job)  # its depth is checked at once, whatever the model's pace
         self.wake.wake()

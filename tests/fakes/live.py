@@ -58,6 +58,9 @@ class LiveFake(Camera):
         if k in s.get("corrupt", ()):
             raise FrameError("fake: truncated frame buffer")
         f = walk.frame(k % len(walk))
+        if s.get("backend_ms"):  # a stereo backend: it matches the pair after the image came
+            clock.sleep(s["backend_ms"] / 1000.0)
+            f.meta["stereo_ms"] = float(s["backend_ms"])
         f.index = k
         f.t_ns = int(k * period * 1e9)
         a, b = s.get("nan_depth", (1e9, 1e9))
