@@ -29,6 +29,19 @@ def test_the_live_benchmark_runs_and_reports_every_target(tmp_path: Path, capsys
     assert "glass-to-cue" in text and "of model only" in text
 
 
+@pytest.mark.slow
+def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "live.json"
+    args = ["--depth", "stereo", "--frames", "20", "--reps", "1", "--json", str(out)]
+    assert main(["bench", "--suite", "live", *args]) == 0
+    res = json.loads(out.read_text())
+    assert res["frames"] == 20 and res["frames_delivered"] + res["dropped"] >= 15
+    assert res["stereo_ms_p50"] > 0 and res["model_only_latency_ms"] > 0
+    assert list(res["targets"]) == ["glass-to-cue p95 <= 2 x model"]
+    text = capsys.readouterr().out
+    assert "stereo in the backend" in text and "glass-to-cue" in text
+
+
 def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
     from app.bench.watchdog import report, run
     from app.segment import default_model

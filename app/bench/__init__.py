@@ -203,11 +203,24 @@ def run_studio_suite(args: argparse.Namespace) -> int:
 
 
 def run_live_suite(args: argparse.Namespace) -> int:
-    from app.bench.live import report, run
+    from app.bench.live import report, report_stereo, run, run_stereo
     from app.segment import default_model
 
     walk = Path(args.walk) if args.walk else SAMPLE_WALK
     model = Path(args.model) if args.model else default_model()
+    if args.depth == "stereo":
+        seed, frames = (args.seeds or [8])[0], args.frames or 150
+        print(
+            f"assist bench --suite live --depth stereo: zedmini-uvc on a rendered stereo walk "
+            f"(seed {seed}, {frames} frames), {model.name}, {os.cpu_count()} cores; "
+            f"{args.reps} alternating model-only / real-time runs",
+            flush=True,
+        )
+        t0 = time.perf_counter()
+        res = run_stereo(model, seed, frames, args.reps, args.profile)
+        print(report_stereo(res))
+        print(f"(benchmark took {time.perf_counter() - t0:.0f} s)")
+        return _write_json(args.json, res)
     frames = args.frames or 10000
     print(
         f"assist bench --suite live: {walk.name}, {model.name}, {os.cpu_count()} cores; "

@@ -20,6 +20,14 @@ What it measures, on one walk (the bundled sample unless --walk) at its own reso
 Model-only and pipeline runs alternate `--reps` times on this shared machine; medians are
 reported, so a noisy neighbour moves both alike. Glass-to-cue percentiles pool the cues of all
 repetitions (a walk gives only a handful each), and say how many there were.
+
+With `--depth stereo` (`run_stereo`) the camera is the `zedmini-uvc` backend itself, playing a
+rendered ZED Mini stereo walk (side-by-side video and factory calibration, seed `--seeds`) at
+its frame rate, so each frame's rectification and stereo matching run on these cores beside the
+model, as on the product's own hardware, and count in glass-to-cue (the capture stage stamps a
+frame with the time its image arrived, before matching). Repetitions alternate the model alone
+on the backend's own frames with such a real-time pass; the target is the issue's: glass-to-cue
+p95 within twice the model's time.
 """
 
 from __future__ import annotations
@@ -28,13 +36,19 @@ import statistics
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from app.bench.stats import pct
 from app.live import LiveLoop, RunOptions
 from assist.runtime import Segmenter
+from devices.camera import Camera
+from devices.frame import Frame
+from devices.profiles import load_profile
 from devices.replay import ReplayCamera, open_recording
+from devices.sbs import ZedUvcCamera
+from devices.synthetic.stereo import render_stereo_walk
 from feedback.profile import load_feedback_profile
 
 
@@ -48,7 +62,11 @@ def rss_mb() -> float:
 
 def model_only(model: Path, walk: Path, frames: int, spin: bool = True) -> dict[str, float]:
     rec = open_recording(walk)
-    decoded = [rec.frame(k) for k in range(min(len(rec), frames))]
+    return model_alone(model, [rec.frame(k) for k in range(min(len(rec), frames))], frames, spin)
+
+
+def model_alone(model: Path, decoded: list[Frame], frames: int, spin: bool) -> dict[str, float]:
+    """`Segmenter.segment` on frames decoded beforehand, back to back, `frames` times."""
     seg = Segmenter(model, spin=spin)
     for f in decoded[:5]:
         seg.segment(f)
@@ -76,7 +94,9 @@ def pipeline(
     fast: bool = True,
     profile: str = "default",
     memory: bool = False,
+    camera: Callable[[], Camera] | None = None,
 ) -> dict[str, Any]:
+    """The live loop on `walk` replayed (or on `camera`, whose frames are `walk`'s)."""
     meta = open_recording(walk).meta
     with tempfile.TemporaryDirectory(prefix="assist-bench-") as tmp:
         opts = RunOptions(
@@ -90,7 +110,8 @@ def pipeline(
             progress=False,
         )
         loop = LiveLoop(
-            lambda: ReplayCamera(walk, realtime=not fast, loop=fast, labels=False),  # as in run
+            camera
+            or (lambda: ReplayCamera(walk, realtime=not fast, loop=fast, labels=False)),  # as run
             lambda: Segmenter(model, spin=False),  # as `assist run` does
             opts,
         )
@@ -202,6 +223,91 @@ def run(
         "memory growth <= 5 %": mem.get("rss_growth_pct", 1e9) <= 5.0,
     }
     return res
+
+
+def run_stereo(
+    model: Path, seed: int, frames: int, reps: int, profile: str = "default"
+) -> dict[str, Any]:
+    """Real-time passes of the live loop fed by the `zedmini-uvc` backend, against the model
+    alone on the backend's frames; see the module's docstring."""
+    with tempfile.TemporaryDirectory(prefix="assist-bench-stereo-") as tmp:
+        pair = Path(tmp) / "pair"
+        render_stereo_walk(pair, "zedmini", seed, frames, progress=False)
+        cams: list[ZedUvcCamera] = []
+
+        def camera(realtime: bool = True) -> ZedUvcCamera:
+            cam = ZedUvcCamera(
+                load_profile("zedmini"),
+                device=str(pair / "sbs.avi"),
+                calibration=pair / "SN1000.conf",
+                realtime=realtime,
+            )
+            cams.append(cam)
+            return cam
+
+        with camera(realtime=False) as cam:
+            decoded = list(cam)
+        rows: list[dict[str, Any]] = []
+        stereo_ms: list[float] = []
+        for rep in range(reps):
+            m = max(
+                (model_alone(model, decoded, len(decoded), spin) for spin in (True, False)),
+                key=lambda r: r["fps"],
+            )
+            cams.clear()
+            p = pipeline(
+                model, pair / "walk", None, True, fast=False, profile=profile, camera=camera
+            )
+            stereo_ms += [v for c in cams for v in list(c.stereo_ms)[2:]]
+            rows.append({"model_only": m, "realtime": p})
+            print(
+                f"  rep {rep + 1}/{reps}: model only {m['latency_ms_p50']:.1f} ms; real time "
+                f"{p['frames']} frames, glass-to-cue p50 {p['glass_to_cue_ms']['p50']} ms, "
+                f"{p['dropped']['capture_queue']} dropped",
+                flush=True,
+            )
+    model_ms = round(statistics.median(r["model_only"]["latency_ms_p50"] for r in rows), 2)
+    cues = [v for r in rows for v in r["realtime"]["glass_to_cue_all_ms"]]
+    feedback = [r["realtime"]["glass_to_feedback_ms"] for r in rows]
+    res: dict[str, Any] = {
+        "depth": "stereo (zedmini-uvc on a rendered side-by-side walk, in real time)",
+        "seed": seed,
+        "frames": frames,
+        "model": str(model),
+        "reps": rows,
+        "model_only_latency_ms": model_ms,
+        "stereo_ms_p50": round(statistics.median(stereo_ms), 2) if stereo_ms else None,
+        "stereo_ms_p95": round(pct(stereo_ms, 95), 2) if stereo_ms else None,
+        "glass_to_cue_n": len(cues),
+        "glass_to_cue_p50_ms": round(pct(cues, 50), 2) if cues else None,
+        "glass_to_cue_p95_ms": round(pct(cues, 95), 2) if cues else None,
+        "glass_to_feedback_p50_ms": round(statistics.median(f["p50"] for f in feedback), 2),
+        "glass_to_feedback_p95_ms": round(statistics.median(f["p95"] for f in feedback), 2),
+        "dropped": sum(r["realtime"]["dropped"]["capture_queue"] for r in rows),
+        "frames_delivered": sum(r["realtime"]["frames"] for r in rows),
+    }
+    res["targets"] = {
+        "glass-to-cue p95 <= 2 x model": bool(cues) and res["glass_to_cue_p95_ms"] <= 2 * model_ms,
+    }
+    return res
+
+
+def report_stereo(res: dict[str, Any]) -> str:
+    m = res["model_only_latency_ms"]
+    lines = [
+        f"model only:            {m:.1f} ms per frame (median of the repetitions' medians)",
+        f"stereo in the backend: p50 {res['stereo_ms_p50']} ms, p95 {res['stereo_ms_p95']} ms "
+        "per frame (rectification + matching, beside the model)",
+        f"glass-to-cue:          p50 {res['glass_to_cue_p50_ms']} ms, p95 "
+        f"{res['glass_to_cue_p95_ms']} ms (target <= {2 * m:.1f}), {res['glass_to_cue_n']} cues "
+        "over the repetitions",
+        f"glass-to-feedback:     p50 {res['glass_to_feedback_p50_ms']:.1f} ms, p95 "
+        f"{res['glass_to_feedback_p95_ms']:.1f} ms (every frame; median over the repetitions)",
+        f"frames:                {res['frames_delivered']} delivered, {res['dropped']} dropped "
+        "because the model had no time for them",
+    ]
+    lines += [f"  [{'met' if ok else 'MISSED'}] {name}" for name, ok in res["targets"].items()]
+    return "\n".join(lines)
 
 
 def report(res: dict[str, Any]) -> str:

@@ -239,7 +239,7 @@ def register_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "--frames",
         type=count_arg,
         help="synth: frames timed per case [40]; feedback: frames per walk [300]; "
-        "live: frames of the memory run [10000]",
+        "live: frames of the memory run [10000], with --depth stereo of the rendered walk [150]",
     )
     _suite_arguments(p)
     p.add_argument("--json", help="also write the results as JSON to this file")
@@ -279,7 +279,8 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
         choices=("sensor", "stereo"),
         default="sensor",
         help="feedback suite: depth from each camera's depth model, or (stereo, the ZED "
-        "profiles) from the side-by-side stereo backend on a rendered stereo pair [sensor]",
+        "profiles) from the side-by-side stereo backend on a rendered stereo pair; live "
+        "suite: stereo plays a rendered ZED Mini walk through that backend in real time [sensor]",
     )
     p.add_argument(
         "--reps",
@@ -288,7 +289,13 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
         help="live suite: alternating model/pipeline runs; watchdog: rounds of faults; "
         "studio: rounds of the page's start and a render [3]",
     )
-    p.add_argument("--seeds", nargs="+", type=int, help="feedback suite: walk seeds [11 12 13]")
+    p.add_argument(
+        "--seeds",
+        nargs="+",
+        type=int,
+        help="feedback suite: walk seeds [11 12 13]; stereo: the walk's seed [21]; "
+        "live --depth stereo: the walk's seed [8]",
+    )
     p.add_argument(
         "--profile", default="default", help="feedback suite: feedback profile [default]"
     )
