@@ -105,9 +105,12 @@ class Stereo:
     # Gaussian blur of both eyes before matching, in pixels at the matching width, against
     # sensor noise and, applied before the eyes are shrunk to that width, aliasing (0: off).
     blur_px: float = spec(default=0.8, range=(0.0, 3.0), unit="px")
-    # Typical disparity error of the matcher (`assist bench --suite stereo` measures it); the
-    # planner raises its step threshold with range by it, so noisy far ground is no drop-off.
-    disparity_noise_px: float = spec(default=0.17, range=(0.0, 2.0), unit="px")
+    # Disparity error of the matcher as the planner assumes it: it raises its step threshold
+    # with range by it, so noisy far ground is no drop-off. Its errors have a long tail
+    # (featureless patches, objects' edges), so this is the standard deviation that their 95th
+    # percentile implies (`assist bench --suite stereo` measures it as sd(p95), beside the
+    # robust sd of the core, about half as large).
+    disparity_noise_px: float = spec(default=0.2, range=(0.0, 2.0), unit="px")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -8,8 +8,10 @@ same rectification (the default case again without 3way's pull correction, `ster
 shows what that correction does): the median absolute depth error as a share of range per 1 m
 bin from 1 to 5 m and its signed median (a bias: positive where depth comes out long), the share
 of ground pixels (walkable and curb classes) within 5 m that have a depth, the disparity error
-on that ground as a robust standard deviation (the profile's `stereo.disparity_noise_px`, which
-the planner's step threshold uses, comes from it), and the time of rectification + matching per
+on that ground as a robust standard deviation and as the standard deviation its 95th percentile
+implies (p95 / 1.96: the errors have a long tail, from featureless patches and objects' edges;
+the profile's `stereo.disparity_noise_px`, which the planner's step threshold uses, comes from
+this one, so the threshold holds for the tail too), and the time of rectification + matching per
 frame (what the backend adds to a frame): timed on 30 frames decoded beforehand with nothing
 beside it, and, for comparison, as the backend's own read() saw it while decoding the video.
 """
@@ -98,6 +100,11 @@ def accuracy(
         "disparity_sigma_px": round(1.4826 * float(np.median(np.concatenate(disp_errs))), 3)
         if disp_errs
         else None,
+        "disparity_sigma_p95_px": round(
+            float(np.percentile(np.concatenate(disp_errs), 95)) / 1.96, 3
+        )
+        if disp_errs
+        else None,
         "ms_median": round(statistics.median(ms), 2),
         "ms_p90": round(pct(ms, 90), 2),
         # the same steps timed inside the backend's read(), with the video decoding beside them
@@ -172,7 +179,7 @@ def report(res: dict[str, Any]) -> str:
     lines = [
         f"{'size':>9} {'paths':>5} {'pull':>4} "
         + " ".join(f"{k:>8}" for k in res["rows"][0]["median_abs_error_pct"])
-        + f" {'bias 4-5':>8} {'ground<5m':>9} {'disp sd':>7} {'ms med':>7} {'ms p90':>7}"
+        + f" {'bias 4-5':>8} {'ground<5m':>9} {'disp sd':>7} {'sd(p95)':>7} {'ms med':>7} {'ms p90':>7}"
         + f" {'in read()':>9}"
     ]
     for r in res["rows"]:
@@ -192,6 +199,7 @@ def report(res: dict[str, Any]) -> str:
         lines.append(
             f"{r['width']:>4}x{r['height']:<4} {r['sgbm_paths']:>5} {pull:>4.1f} {errs} {bias_s} "
             f"{r['ground_valid_within_5m_pct']:>8.1f}% {r['disparity_sigma_px']:>5.2f}px "
+            f"{r.get('disparity_sigma_p95_px') or float('nan'):>5.2f}px "
             f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f} {r['ms_in_backend_median']:>9.1f}{mark}"
         )
     return "\n".join(lines)
