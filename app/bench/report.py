@@ -116,6 +116,12 @@ def _speed_ratio(d: dict[str, Any]) -> float | None:
     return float(ms[default] / ms["erfpsp-seq"])
 
 
+def _live_ratio(d: dict[str, Any]) -> float | None:
+    """The live loop's glass-to-cue p95 over the model's own time, fed by the stereo backend."""
+    cue, model = d.get("glass_to_cue_p95_ms"), d.get("model_only_latency_ms")
+    return None if cue is None or not model else float(cue) / float(model)
+
+
 ROWS = (
     Row(
         "CamVid val road IoU",
@@ -230,6 +236,14 @@ ROWS = (
         " ms",
     ),
     Row(
+        "ZED without a GPU: live loop glass-to-cue p95 / model time, stereo depth",
+        "<= 2.00",
+        "live_stereo.json",
+        _live_ratio,
+        lambda v: v <= 2.0,
+        "",
+    ),
+    Row(
         "ZED without a GPU: curbs/drop-offs warned >= 2 m ahead, stereo depth",
         ">= 90 %",
         "feedback_stereo.json",
@@ -286,6 +300,7 @@ COMMANDS = {
     "bench_models.json": "assist bench --models erfpsp-seq ... --sizes 320x240 --backends ort-fp32 --json docs/results/bench_models.json",
     "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
     "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 300 --json docs/results/feedback_stereo.json",
+    "live_stereo.json": "assist bench --suite live --depth stereo --json docs/results/live_stereo.json",
     "watchdog.json": "assist bench --suite watchdog --seconds 120 --reps 3 --json docs/results/watchdog.json",
     "studio.json": "assist bench --suite studio --reps 3 --json docs/results/studio.json",
 }
