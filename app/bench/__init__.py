@@ -210,25 +210,24 @@ def run_live_suite(args: argparse.Namespace) -> int:
     model = Path(args.model) if args.model else default_model()
     if args.depth == "stereo":
         seed, frames = (args.seeds or [8])[0], args.frames or 150
-        print(
-            f"assist bench --suite live --depth stereo: zedmini-uvc on a rendered stereo walk "
-            f"(seed {seed}, {frames} frames), {model.name}, {os.cpu_count()} cores; "
-            f"{args.reps} alternating model-only / real-time runs",
-            flush=True,
+        what = (
+            f" --depth stereo: zedmini-uvc on a rendered stereo walk (seed {seed}, {frames} frames)"
         )
-        t0 = time.perf_counter()
-        res = run_stereo(model, seed, frames, args.reps, args.profile)
-        print(report_stereo(res))
-        print(f"(benchmark took {time.perf_counter() - t0:.0f} s)")
-        return _write_json(args.json, res)
-    frames = args.frames or 10000
+        then = "real-time runs"
+    else:
+        frames = args.frames or 10000
+        what, then = f": {walk.name}", f"pipeline runs, then {frames} frames for memory"
     print(
-        f"assist bench --suite live: {walk.name}, {model.name}, {os.cpu_count()} cores; "
-        f"{args.reps} alternating model-only / pipeline runs, then {frames} frames for memory",
+        f"assist bench --suite live{what}, {model.name}, {os.cpu_count()} cores; "
+        f"{args.reps} alternating model-only / {then}",
         flush=True,
     )
     t0 = time.perf_counter()
-    res = run(model, walk, frames, args.reps, args.profile)
-    print(report(res))
+    if args.depth == "stereo":
+        res = run_stereo(model, seed, frames, args.reps, args.profile)
+        print(report_stereo(res))
+    else:
+        res = run(model, walk, frames, args.reps, args.profile)
+        print(report(res))
     print(f"(benchmark took {time.perf_counter() - t0:.0f} s)")
     return _write_json(args.json, res)
