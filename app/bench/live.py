@@ -27,7 +27,8 @@ its frame rate, so each frame's rectification and stereo matching run on these c
 model, as on the product's own hardware, and count in glass-to-cue (the capture stage stamps a
 frame with the time its image arrived, before matching). Repetitions alternate the model alone
 on the backend's own frames with such a real-time pass; the target is the issue's: glass-to-cue
-p95 within twice the model's time.
+p95 within twice the model's time. Each repetition also says how much of the CPU time the host
+of this virtual machine took meanwhile (`stats.StolenTime`).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from app.bench.stats import pct
+from app.bench.stats import StolenTime, pct
 from app.live import LiveLoop, RunOptions
 from assist.runtime import Segmenter
 from devices.camera import Camera
@@ -250,6 +251,7 @@ def run_stereo(
         rows: list[dict[str, Any]] = []
         stereo_ms: list[float] = []
         for rep in range(reps):
+            stolen = StolenTime().start()
             m = max(
                 (model_alone(model, decoded, len(decoded), spin) for spin in (True, False)),
                 key=lambda r: r["fps"],
@@ -259,11 +261,14 @@ def run_stereo(
                 model, pair / "walk", None, True, fast=False, profile=profile, camera=camera
             )
             stereo_ms += [v for c in cams for v in list(c.stereo_ms)[2:]]
-            rows.append({"model_only": m, "realtime": p})
+            share = stolen.share()
+            taken = None if share is None else round(100 * share, 1)
+            rows.append({"model_only": m, "realtime": p, "cpu_stolen_pct": taken})
             print(
                 f"  rep {rep + 1}/{reps}: model only {m['latency_ms_p50']:.1f} ms; real time "
                 f"{p['frames']} frames, glass-to-cue p50 {p['glass_to_cue_ms']['p50']} ms, "
-                f"{p['dropped']['capture_queue']} dropped",
+                f"{p['dropped']['capture_queue']} dropped"
+                + ("" if taken is None else f"; {taken:.0f} % of the CPU time taken by the host"),
                 flush=True,
             )
     model_ms = round(statistics.median(r["model_only"]["latency_ms_p50"] for r in rows), 2)
@@ -285,6 +290,10 @@ def run_stereo(
         "glass_to_feedback_p95_ms": round(statistics.median(f["p95"] for f in feedback), 2),
         "dropped": sum(r["realtime"]["dropped"]["capture_queue"] for r in rows),
         "frames_delivered": sum(r["realtime"]["frames"] for r in rows),
+        # the host's largest share of the CPU time in one repetition (None: not known)
+        "cpu_stolen_pct_max": max(
+            (r["cpu_stolen_pct"] for r in rows if r["cpu_stolen_pct"] is not None), default=None
+        ),
     }
     res["targets"] = {
         "glass-to-cue p95 <= 2 x model": bool(cues) and res["glass_to_cue_p95_ms"] <= 2 * model_ms,
@@ -306,6 +315,11 @@ def report_stereo(res: dict[str, Any]) -> str:
         f"frames:                {res['frames_delivered']} delivered, {res['dropped']} dropped "
         "because the model had no time for them",
     ]
+    if res.get("cpu_stolen_pct_max") is not None:
+        lines.append(
+            f"host's share of the CPU time: at most {res['cpu_stolen_pct_max']:.0f} % in one "
+            "repetition (with more than a few %, the times are not this machine's speed)"
+        )
     lines += [f"  [{'met' if ok else 'MISSED'}] {name}" for name, ok in res["targets"].items()]
     return "\n".join(lines)
 

@@ -13,7 +13,8 @@ implies (p95 / 1.96: the errors have a long tail, from featureless patches and o
 the profile's `stereo.disparity_noise_px`, which the planner's step threshold uses, comes from
 this one, so the threshold holds for the tail too), and the time of rectification + matching per
 frame (what the backend adds to a frame): timed on 30 frames decoded beforehand with nothing
-beside it, and, for comparison, as the backend's own read() saw it while decoding the video.
+beside it, and, for comparison, as the backend's own read() saw it while decoding the video;
+with the share of the CPU time that the host of this virtual machine took meanwhile.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from app.bench.stats import pct
+from app.bench.stats import StolenTime, pct
 from devices.labels import load_label_set
 from devices.profiles import load_profile
 from devices.sbs import ZedUvcCamera
@@ -83,7 +84,9 @@ def accuracy(
                 errs[b].append((frame.depth[sel] - gt[sel]) / gt[sel])
         timed = list(cam.stereo_ms)
         in_backend = timed[2:] or timed  # the first calls warm OpenCV up
+        stolen = StolenTime().start()
         ms = _time_stereo(cam, pair / "sbs.avi")
+        stolen_share = stolen.share()
     size = cam.intrinsics.width, cam.intrinsics.height
     return {
         "width": size[0],
@@ -107,6 +110,8 @@ def accuracy(
         else None,
         "ms_median": round(statistics.median(ms), 2),
         "ms_p90": round(pct(ms, 90), 2),
+        # the host's share of the CPU time while those frames were timed (None: not known)
+        "cpu_stolen_pct": None if stolen_share is None else round(100 * stolen_share, 1),
         # the same steps timed inside the backend's read(), with the video decoding beside them
         "ms_in_backend_median": round(statistics.median(in_backend), 2),
     }
@@ -201,5 +206,12 @@ def report(res: dict[str, Any]) -> str:
             f"{r['ground_valid_within_5m_pct']:>8.1f}% {r['disparity_sigma_px']:>5.2f}px "
             f"{r.get('disparity_sigma_p95_px') or float('nan'):>5.2f}px "
             f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f} {r['ms_in_backend_median']:>9.1f}{mark}"
+        )
+    stolen = [r["cpu_stolen_pct"] for r in res["rows"] if r.get("cpu_stolen_pct") is not None]
+    if stolen:
+        lines.append(
+            f"CPU time the host took for other guests while timing: {min(stolen):.0f}-"
+            f"{max(stolen):.0f} % (times taken with more than a few % stolen are not this "
+            "machine's speed)"
         )
     return "\n".join(lines)
