@@ -318,10 +318,6 @@ class Rectifier:
         self.baseline_m = float(abs(P2[0, 3] / P2[0, 0]))
         self.scale = out_size[0] / calib.size[0]
 
-    def __call__(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rectified (left, right): uint8 HxW(x3) images at `out_size`."""
-        return self.left(left), self.right(right)
-
     def left(self, image: np.ndarray) -> np.ndarray:
         """The left eye rectified to `out_size`."""
         return cv2.remap(image, *self.maps[0], cv2.INTER_LINEAR)
