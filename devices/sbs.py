@@ -136,7 +136,7 @@ class SideBySideCamera(Camera):
         elif isinstance(src, str) and src.isdigit():
             src = int(src)
         path = self.calibration_file()  # fail before touching the camera
-        cap = cv2.VideoCapture(src)
+        cap = self._video(src)
         if not cap.isOpened():
             raise CameraError(
                 f"cannot open the stereo camera or video '{self.device}' "
@@ -168,6 +168,10 @@ class SideBySideCamera(Camera):
         self._clock0 = time.monotonic()
         if not self._file:
             self._open_imu()
+
+    def _video(self, src: int | str) -> Any:
+        """The video source: an OpenCV capture of the device or file (its read() gives BGR)."""
+        return cv2.VideoCapture(src)
 
     def _open_imu(self) -> None:
         """Start the camera's IMU, if it has one this backend can read (the ZED Mini)."""

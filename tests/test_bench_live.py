@@ -52,3 +52,28 @@ def test_the_watchdog_bench_injects_and_times_both_faults() -> None:
     assert all(r["named_right"] for r in res["faults"]), res["faults"]
     assert res["camera_delay_ms_max"] is not None and res["model_delay_ms_max"] is not None
     assert "camera stall: 1/1 announced, 1 named right" in report(res)
+
+
+def test_the_stereo_bench_feeds_frames_as_a_zed_sends_them() -> None:
+    """The live stereo bench's frames go through YUV 4:2:2 and OpenCV's YUYV conversion, as a
+    ZED's uncompressed UVC stream does: grey (what stereo matching sees) survives within a level,
+    colour within a few, and the stream ends like a video file."""
+    import cv2
+    import numpy as np
+
+    from app.bench.live import YuyvStream, to_yuyv
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0, 255, 64)
+    bgr = np.stack([np.tile(x, (48, 1)), np.tile(x[::-1], (48, 1)), np.full((48, 64), 90.0)], -1)
+    bgr = np.clip(bgr + rng.normal(0, 2, bgr.shape), 0, 255).astype(np.uint8)
+    yuyv = to_yuyv(bgr)
+    assert yuyv.shape == (48, 64, 2) and yuyv.dtype == np.uint8
+    stream = YuyvStream([yuyv, yuyv], 15.0)
+    assert stream.isOpened() and stream.get(cv2.CAP_PROP_FPS) == 15.0
+    ok, back = stream.read()
+    assert ok and back is not None and back.shape == bgr.shape
+    grey = cv2.cvtColor(back, cv2.COLOR_BGR2GRAY).astype(int)
+    assert np.abs(grey - cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)).mean() < 1.0
+    assert np.abs(back.astype(int) - bgr).mean() < 4.0
+    assert stream.read()[0] and stream.read() == (False, None)

@@ -22,10 +22,14 @@ reported, so a noisy neighbour moves both alike. Glass-to-cue percentiles pool t
 repetitions (a walk gives only a handful each), and say how many there were.
 
 With `--depth stereo` (`run_stereo`) the camera is the `zedmini-uvc` backend itself, playing a
-rendered ZED Mini stereo walk (side-by-side video and factory calibration, seed `--seeds`) at
+rendered ZED Mini stereo walk (side-by-side frames and factory calibration, seed `--seeds`) at
 its frame rate, so each frame's rectification and stereo matching run on these cores beside the
 model, as on the product's own hardware, and count in glass-to-cue (the capture stage stamps a
-frame with the time its image arrived, before matching). Repetitions alternate the model alone
+frame with the time its image arrived, before matching). The frames come as a ZED sends them
+over USB: uncompressed YUV 4:2:2 (YUYV), converted to BGR on each read as OpenCV's V4L2
+backend does (`YuyvStream`). The rendered walk's lossless FFV1 video is decoded beforehand:
+decoding it live took about 28 ms of CPU per frame in its own threads, a cost of the test
+medium that a live ZED does not have. Repetitions alternate the model alone
 on the backend's own frames with such a real-time pass; the target is the issue's: glass-to-cue
 p95 within twice the model's time. Each repetition also says how much of the CPU time the host
 of this virtual machine took meanwhile (`stats.StolenTime`).
@@ -40,6 +44,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+import cv2
+import numpy as np
 
 from app.bench.stats import StolenTime, pct
 from app.live import LiveLoop, RunOptions
@@ -226,6 +233,72 @@ def run(
     return res
 
 
+def to_yuyv(bgr: np.ndarray) -> np.ndarray:
+    """HxWx2 uint8 YUYV (YUV 4:2:2, BT.601 limited range, as a UVC camera sends) of a BGR
+    image of even width; `cv2.COLOR_YUV2BGR_YUYV` turns it back (grey within about 1 level)."""
+    f = bgr.astype(np.float32)
+    b, g, r = f[..., 0], f[..., 1], f[..., 2]
+    h, w = b.shape
+    y = 16 + (65.481 * r + 128.553 * g + 24.966 * b) / 255
+    cb = 128 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255
+    cr = 128 + (112.0 * r - 93.786 * g - 18.214 * b) / 255
+    out = np.empty((h, w, 2), np.uint8)
+    out[..., 0] = np.clip(np.rint(y), 0, 255)
+    out[:, 0::2, 1] = np.clip(np.rint(cb.reshape(h, w // 2, 2).mean(axis=2)), 0, 255)
+    out[:, 1::2, 1] = np.clip(np.rint(cr.reshape(h, w // 2, 2).mean(axis=2)), 0, 255)
+    return out
+
+
+class YuyvStream:
+    """Stands in for `cv2.VideoCapture` on a ZED: frames held as YUYV, each converted to BGR
+    on read() as OpenCV's V4L2 backend converts a UVC camera's uncompressed stream."""
+
+    def __init__(self, frames: list[np.ndarray], fps: float) -> None:
+        self.frames = frames
+        self.fps = fps
+        self.k = 0
+
+    def isOpened(self) -> bool:  # noqa: N802 (cv2.VideoCapture's name)
+        return True
+
+    def get(self, prop: int) -> float:
+        return self.fps if prop == cv2.CAP_PROP_FPS else 0.0
+
+    def read(self) -> tuple[bool, np.ndarray | None]:
+        if self.k >= len(self.frames):
+            return False, None
+        self.k += 1
+        return True, cv2.cvtColor(self.frames[self.k - 1], cv2.COLOR_YUV2BGR_YUYV)
+
+    def release(self) -> None:
+        self.k = len(self.frames)
+
+
+def yuyv_frames(video: Path) -> tuple[list[np.ndarray], float]:
+    """Every frame of a side-by-side video as YUYV, and its frame rate."""
+    cap = cv2.VideoCapture(str(video))
+    fps = float(cap.get(cv2.CAP_PROP_FPS))
+    frames = []
+    while True:
+        ok, bgr = cap.read()
+        if not ok or bgr is None:
+            break
+        frames.append(to_yuyv(bgr))
+    cap.release()
+    return frames, fps
+
+
+class UvcZedPlayback(ZedUvcCamera):
+    """`zedmini-uvc` on a rendered walk's frames delivered as a live ZED delivers them."""
+
+    def __init__(self, frames: list[np.ndarray], fps: float, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.yuyv = frames, fps
+
+    def _video(self, src: int | str) -> Any:
+        return YuyvStream(*self.yuyv)
+
+
 def run_stereo(
     model: Path, seed: int, frames: int, reps: int, profile: str = "default"
 ) -> dict[str, Any]:
@@ -234,11 +307,13 @@ def run_stereo(
     with tempfile.TemporaryDirectory(prefix="assist-bench-stereo-") as tmp:
         pair = Path(tmp) / "pair"
         render_stereo_walk(pair, "zedmini", seed, frames, progress=False)
+        yuyv = yuyv_frames(pair / "sbs.avi")
         cams: list[ZedUvcCamera] = []
 
         def camera(realtime: bool = True) -> ZedUvcCamera:
-            cam = ZedUvcCamera(
-                load_profile("zedmini"),
+            cam = UvcZedPlayback(
+                *yuyv,
+                profile=load_profile("zedmini"),
                 device=str(pair / "sbs.avi"),
                 calibration=pair / "SN1000.conf",
                 realtime=realtime,
@@ -276,6 +351,7 @@ def run_stereo(
     feedback = [r["realtime"]["glass_to_feedback_ms"] for r in rows]
     res: dict[str, Any] = {
         "depth": "stereo (zedmini-uvc on a rendered side-by-side walk, in real time)",
+        "source": "uncompressed YUV 4:2:2 frames, as a ZED's UVC stream (decoded beforehand)",
         "seed": seed,
         "frames": frames,
         "model": str(model),
