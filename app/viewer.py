@@ -76,10 +76,12 @@ def overlay_image(
     """One frame of the overlay video (`assist run`, `profile try`): the walkable, curb and
     obstacle masks over the colour image, the walkable bearing as an arrow, the depth as an
     inset, the scheduler's state and the current cue's caption as text."""
-    img = f.color.astype(np.float32)
+    img = np.array(f.color, np.uint8)
     for mask, col in ((trav, (0, 200, 0)), (curb, (255, 160, 0)), (obst, (230, 30, 30))):
-        img[mask] = 0.55 * img[mask] + 0.45 * np.array(col, np.float32)
-    img = img.astype(np.uint8)
+        # 55 % of the image and 45 % of the mask's colour where the mask is, in uint8 whole-plane
+        # OpenCV calls (about 0.3 ms a mask at 448x250; float32 with masked indexing took 7 ms)
+        tinted = cv2.add(cv2.convertScaleAbs(img, alpha=0.55), (*(0.45 * c for c in col), 0.0))
+        img = cv2.copyTo(tinted, np.ascontiguousarray(mask, np.uint8), img)
     h, w = img.shape[:2]
     if bearing is not None:
         base = (w // 2, h - 8)
@@ -89,7 +91,7 @@ def overlay_image(
         )
         cv2.arrowedLine(img, base, tip, (255, 255, 255), 3, cv2.LINE_AA, tipLength=0.25)
         cv2.arrowedLine(img, base, tip, (0, 120, 255), 1, cv2.LINE_AA, tipLength=0.25)
-    small = cv2.resize(depth_image(f.depth), (w // 4, h // 4), interpolation=cv2.INTER_NEAREST)
+    small = depth_image(cv2.resize(f.depth, (w // 4, h // 4), interpolation=cv2.INTER_NEAREST))
     img[: small.shape[0], w - small.shape[1] :] = small
     scale = max(0.4, w / 800)
     for text, y in ((state, int(18 * scale / 0.45)), (caption, h - int(40 * scale / 0.45))):
