@@ -76,7 +76,7 @@ def overlay_image(
     """One frame of the overlay video (`assist run`, `profile try`): the walkable, curb and
     obstacle masks over the colour image, the walkable bearing as an arrow, the depth as an
     inset, the scheduler's state and the current cue's caption as text."""
-    img = np.array(f.color, np.uint8)
+    img: np.ndarray = np.array(f.color, np.uint8)
     for mask, col in ((trav, (0, 200, 0)), (curb, (255, 160, 0)), (obst, (230, 30, 30))):
         # 55 % of the image and 45 % of the mask's colour where the mask is, in uint8 whole-plane
         # OpenCV calls (about 0.3 ms a mask at 448x250; float32 with masked indexing took 7 ms)
