@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.cli import SAMPLE_WALK, main
@@ -37,6 +38,14 @@ def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, caps
     res = json.loads(out.read_text())
     assert res["frames"] == 20 and res["frames_delivered"] + res["dropped"] >= 15
     assert res["stereo_ms_p50"] > 0 and res["model_only_latency_ms"] > 0
+    # each cue over the model's time of its own repetition (one repetition here)
+    rep = res["reps"][0]
+    ratios = [
+        c / rep["model_only"]["latency_ms_p50"] for c in rep["realtime"]["glass_to_cue_all_ms"]
+    ]
+    if ratios:
+        want = float(np.percentile(ratios, 95))
+        assert res["glass_to_cue_over_model_p95"] == pytest.approx(want, abs=2e-3)
     assert list(res["targets"]) == ["glass-to-cue p95 <= 2 x model"]
     text = capsys.readouterr().out
     assert "stereo in the backend" in text and "glass-to-cue" in text
@@ -59,7 +68,6 @@ def test_the_stereo_bench_feeds_frames_as_a_zed_sends_them() -> None:
     ZED's uncompressed UVC stream does: grey (what stereo matching sees) survives within a level,
     colour within a few, and the stream ends like a video file."""
     import cv2
-    import numpy as np
 
     from app.bench.live import YuyvStream, to_yuyv
 

@@ -46,7 +46,21 @@ def test_figures_are_read_from_the_json_and_judged(tmp_path: Path) -> None:
             }
         )
     )
+    # the live stereo ratio: each cue over its repetition's model time where the file has it
+    live = tmp_path / "live_stereo.json"
+    live.write_text(json.dumps({"glass_to_cue_p95_ms": 150.0, "model_only_latency_ms": 50.0}))
+    assert "stereo depth | <= 2.00 | 3.00 | missed |" in report(tmp_path)
+    live.write_text(
+        json.dumps(
+            {
+                "glass_to_cue_p95_ms": 150.0,
+                "model_only_latency_ms": 50.0,
+                "glass_to_cue_over_model_p95": 1.9,
+            }
+        )
+    )
     table = report(tmp_path)
+    assert "stereo depth | <= 2.00 | 1.90 | met |" in table
     assert "| CamVid val road IoU | >= 96.5 % | 97.0% | met |" in table
     assert "| CamVid val sidewalk IoU | >= 87 % | 50.0% | missed |" in table
     assert "| CamVid val traversable IoU | >= 97.5 % | 97.0% | missed |" in table

@@ -209,7 +209,7 @@ def run_live_suite(args: argparse.Namespace) -> int:
     walk = Path(args.walk) if args.walk else SAMPLE_WALK
     model = Path(args.model) if args.model else default_model()
     if args.depth == "stereo":
-        seed, frames = (args.seeds or [8])[0], args.frames or 150
+        seed, frames = (args.seeds or [8])[0], args.frames or 300
         what = (
             f" --depth stereo: zedmini-uvc on a rendered stereo walk (seed {seed}, {frames} frames)"
         )

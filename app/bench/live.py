@@ -29,9 +29,12 @@ frame with the time its image arrived, before matching). The frames come as a ZE
 over USB: uncompressed YUV 4:2:2 (YUYV), converted to BGR on each read as OpenCV's V4L2
 backend does (`YuyvStream`). The rendered walk's lossless FFV1 video is decoded beforehand:
 decoding it live took about 28 ms of CPU per frame in its own threads, a cost of the test
-medium that a live ZED does not have. Repetitions alternate the model alone
-on the backend's own frames with such a real-time pass; the target is the issue's: glass-to-cue
-p95 within twice the model's time. Each repetition also says how much of the CPU time the host
+medium that a live ZED does not have. Repetitions alternate the model alone on the
+backend's own frames with such a real-time pass; the target is the issue's: glass-to-cue p95
+within twice the model's time. Since this machine's speed drifts from minute to minute, each
+cue's glass-to-cue is divided by the model's time measured in its own repetition, and the
+target is judged on the 95th percentile of those ratios (the pooled milliseconds are reported
+beside it). Each repetition also says how much of the CPU time the host
 of this virtual machine took meanwhile (`stats.StolenTime`).
 """
 
@@ -348,6 +351,12 @@ def run_stereo(
             )
     model_ms = round(statistics.median(r["model_only"]["latency_ms_p50"] for r in rows), 2)
     cues = [v for r in rows for v in r["realtime"]["glass_to_cue_all_ms"]]
+    # each cue against the model's time in its own repetition: the machine's drift divides out
+    ratios = [
+        v / r["model_only"]["latency_ms_p50"]
+        for r in rows
+        for v in r["realtime"]["glass_to_cue_all_ms"]
+    ]
     feedback = [r["realtime"]["glass_to_feedback_ms"] for r in rows]
     res: dict[str, Any] = {
         "depth": "stereo (zedmini-uvc on a rendered side-by-side walk, in real time)",
@@ -362,6 +371,8 @@ def run_stereo(
         "glass_to_cue_n": len(cues),
         "glass_to_cue_p50_ms": round(pct(cues, 50), 2) if cues else None,
         "glass_to_cue_p95_ms": round(pct(cues, 95), 2) if cues else None,
+        "glass_to_cue_over_model_p50": round(pct(ratios, 50), 3) if ratios else None,
+        "glass_to_cue_over_model_p95": round(pct(ratios, 95), 3) if ratios else None,
         "glass_to_feedback_p50_ms": round(statistics.median(f["p50"] for f in feedback), 2),
         "glass_to_feedback_p95_ms": round(statistics.median(f["p95"] for f in feedback), 2),
         "dropped": sum(r["realtime"]["dropped"]["capture_queue"] for r in rows),
@@ -372,7 +383,7 @@ def run_stereo(
         ),
     }
     res["targets"] = {
-        "glass-to-cue p95 <= 2 x model": bool(cues) and res["glass_to_cue_p95_ms"] <= 2 * model_ms,
+        "glass-to-cue p95 <= 2 x model": bool(ratios) and res["glass_to_cue_over_model_p95"] <= 2,
     }
     return res
 
@@ -384,8 +395,10 @@ def report_stereo(res: dict[str, Any]) -> str:
         f"stereo in the backend: p50 {res['stereo_ms_p50']} ms, p95 {res['stereo_ms_p95']} ms "
         "per frame (rectification + matching, beside the model)",
         f"glass-to-cue:          p50 {res['glass_to_cue_p50_ms']} ms, p95 "
-        f"{res['glass_to_cue_p95_ms']} ms (target <= {2 * m:.1f}), {res['glass_to_cue_n']} cues "
-        "over the repetitions",
+        f"{res['glass_to_cue_p95_ms']} ms, {res['glass_to_cue_n']} cues over the repetitions",
+        f"  over the model:      p50 {res['glass_to_cue_over_model_p50']}x, p95 "
+        f"{res['glass_to_cue_over_model_p95']}x (target <= 2; each cue over its repetition's "
+        "model time)",
         f"glass-to-feedback:     p50 {res['glass_to_feedback_p50_ms']:.1f} ms, p95 "
         f"{res['glass_to_feedback_p95_ms']:.1f} ms (every frame; median over the repetitions)",
         f"frames:                {res['frames_delivered']} delivered, {res['dropped']} dropped "

@@ -239,7 +239,7 @@ def register_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "--frames",
         type=count_arg,
         help="synth: frames timed per case [40]; feedback: frames per walk [300]; "
-        "live: frames of the memory run [10000], with --depth stereo of the rendered walk [150]",
+        "live: frames of the memory run [10000], with --depth stereo of the rendered walk [300]",
     )
     _suite_arguments(p)
     p.add_argument("--json", help="also write the results as JSON to this file")
