@@ -38,11 +38,11 @@ def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, caps
     res = json.loads(out.read_text())
     assert res["frames"] == 20 and res["frames_delivered"] + res["dropped"] >= 15
     assert res["stereo_ms_p50"] > 0 and res["model_only_latency_ms"] > 0
-    # each cue over the model's time of its own repetition (one repetition here)
+    # each cue over the mean of the model's times just before and after its pass
     rep = res["reps"][0]
-    ratios = [
-        c / rep["model_only"]["latency_ms_p50"] for c in rep["realtime"]["glass_to_cue_all_ms"]
-    ]
+    around = (rep["model_only"]["latency_ms_p50"] + rep["model_only_after"]["latency_ms_p50"]) / 2
+    assert rep["model_ms"] == pytest.approx(around, abs=0.01)
+    ratios = [c / rep["model_ms"] for c in rep["realtime"]["glass_to_cue_all_ms"]]
     if ratios:
         want = float(np.percentile(ratios, 95))
         assert res["glass_to_cue_over_model_p95"] == pytest.approx(want, abs=2e-3)

@@ -29,13 +29,13 @@ frame with the time its image arrived, before matching). The frames come as a ZE
 over USB: uncompressed YUV 4:2:2 (YUYV), converted to BGR on each read as OpenCV's V4L2
 backend does (`YuyvStream`). The rendered walk's lossless FFV1 video is decoded beforehand:
 decoding it live took about 28 ms of CPU per frame in its own threads, a cost of the test
-medium that a live ZED does not have. Repetitions alternate the model alone on the
-backend's own frames with such a real-time pass; the target is the issue's: glass-to-cue p95
+medium that a live ZED does not have. The model alone on the backend's own frames is timed
+before the first real-time pass and after each; the target is the issue's, glass-to-cue p95
 within twice the model's time. Since this machine's speed drifts from minute to minute, each
-cue's glass-to-cue is divided by the model's time measured in its own repetition, and the
-target is judged on the 95th percentile of those ratios (the pooled milliseconds are reported
-beside it). Each repetition also says how much of the CPU time the host
-of this virtual machine took meanwhile (`stats.StolenTime`).
+cue's glass-to-cue is divided by the mean of the model's times just before and just after its
+own pass, and the target is judged on the 95th percentile of those ratios (the pooled
+milliseconds are reported beside it). Each repetition also says how much of the CPU time the
+host of this virtual machine took meanwhile (`stats.StolenTime`).
 """
 
 from __future__ import annotations
@@ -326,37 +326,55 @@ def run_stereo(
 
         with camera(realtime=False) as cam:
             decoded = list(cam)
-        rows: list[dict[str, Any]] = []
-        stereo_ms: list[float] = []
-        for rep in range(reps):
-            stolen = StolenTime().start()
-            m = max(
+
+        def model_best() -> dict[str, Any]:
+            return max(
                 (model_alone(model, decoded, len(decoded), spin) for spin in (True, False)),
                 key=lambda r: r["fps"],
             )
+
+        rows: list[dict[str, Any]] = []
+        stereo_ms: list[float] = []
+        before = model_best()
+        for rep in range(reps):
+            stolen = StolenTime().start()
             cams.clear()
             p = pipeline(
                 model, pair / "walk", None, True, fast=False, profile=profile, camera=camera
             )
+            after = model_best()
             stereo_ms += [v for c in cams for v in list(c.stereo_ms)[2:]]
             share = stolen.share()
             taken = None if share is None else round(100 * share, 1)
-            rows.append({"model_only": m, "realtime": p, "cpu_stolen_pct": taken})
+            # the model's time just before and just after the pass: the machine's speed then
+            m_ms = round((before["latency_ms_p50"] + after["latency_ms_p50"]) / 2, 2)
+            ratios = [v / m_ms for v in p["glass_to_cue_all_ms"]]
+            rows.append(
+                {
+                    "model_only": before,
+                    "model_only_after": after,
+                    "model_ms": m_ms,
+                    "realtime": p,
+                    "glass_to_cue_over_model_p95": round(pct(ratios, 95), 3) if ratios else None,
+                    "cpu_stolen_pct": taken,
+                }
+            )
+            rp95 = rows[-1]["glass_to_cue_over_model_p95"]
             print(
-                f"  rep {rep + 1}/{reps}: model only {m['latency_ms_p50']:.1f} ms; real time "
-                f"{p['frames']} frames, glass-to-cue p50 {p['glass_to_cue_ms']['p50']} ms, "
-                f"{p['dropped']['capture_queue']} dropped"
+                f"  rep {rep + 1}/{reps}: model alone {before['latency_ms_p50']:.1f} ms before, "
+                f"{after['latency_ms_p50']:.1f} after; real time {p['frames']} frames, "
+                f"glass-to-cue p95 {p['glass_to_cue_ms']['p95']} ms"
+                + ("" if rp95 is None else f" ({rp95:.2f}x the model)")
+                + f", {p['dropped']['capture_queue']} dropped"
                 + ("" if taken is None else f"; {taken:.0f} % of the CPU time taken by the host"),
                 flush=True,
             )
-    model_ms = round(statistics.median(r["model_only"]["latency_ms_p50"] for r in rows), 2)
+            before = after
+    alone = [rows[0]["model_only"]] + [r["model_only_after"] for r in rows]
+    model_ms = round(statistics.median(a["latency_ms_p50"] for a in alone), 2)
     cues = [v for r in rows for v in r["realtime"]["glass_to_cue_all_ms"]]
-    # each cue against the model's time in its own repetition: the machine's drift divides out
-    ratios = [
-        v / r["model_only"]["latency_ms_p50"]
-        for r in rows
-        for v in r["realtime"]["glass_to_cue_all_ms"]
-    ]
+    # each cue against the model's time around its own pass: the machine's drift divides out
+    ratios = [v / r["model_ms"] for r in rows for v in r["realtime"]["glass_to_cue_all_ms"]]
     feedback = [r["realtime"]["glass_to_feedback_ms"] for r in rows]
     res: dict[str, Any] = {
         "depth": "stereo (zedmini-uvc on a rendered side-by-side walk, in real time)",
@@ -391,14 +409,14 @@ def run_stereo(
 def report_stereo(res: dict[str, Any]) -> str:
     m = res["model_only_latency_ms"]
     lines = [
-        f"model only:            {m:.1f} ms per frame (median of the repetitions' medians)",
+        f"model only:            {m:.1f} ms per frame (median of its timings around the passes)",
         f"stereo in the backend: p50 {res['stereo_ms_p50']} ms, p95 {res['stereo_ms_p95']} ms "
         "per frame (rectification + matching, beside the model)",
         f"glass-to-cue:          p50 {res['glass_to_cue_p50_ms']} ms, p95 "
         f"{res['glass_to_cue_p95_ms']} ms, {res['glass_to_cue_n']} cues over the repetitions",
         f"  over the model:      p50 {res['glass_to_cue_over_model_p50']}x, p95 "
-        f"{res['glass_to_cue_over_model_p95']}x (target <= 2; each cue over its repetition's "
-        "model time)",
+        f"{res['glass_to_cue_over_model_p95']}x (target <= 2; each cue over the model's time "
+        "around its pass)",
         f"glass-to-feedback:     p50 {res['glass_to_feedback_p50_ms']:.1f} ms, p95 "
         f"{res['glass_to_feedback_p95_ms']:.1f} ms (every frame; median over the repetitions)",
         f"frames:                {res['frames_delivered']} delivered, {res['dropped']} dropped "
