@@ -217,8 +217,10 @@ class SideBySideCamera(Camera):
             bgr, self._pending = self._pending, None
         else:
             bgr = self._grab()
+        due: float | None = None  # when a file's frame is due, as a camera's would arrive
         if self._file and self.realtime:
-            delay = self._clock0 + k / self.fps - time.monotonic()
+            due = self._clock0 + k / self.fps
+            delay = due - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
         w, h = self.calib.size
@@ -230,6 +232,8 @@ class SideBySideCamera(Camera):
         t0 = time.perf_counter()
         left, depth = self.stereo(bgr)
         stereo_ms = 1000 * (time.perf_counter() - t0)
+        # a frame read late (the reader was still busy with the last one) waited for it too
+        since_ms = stereo_ms if due is None else max(stereo_ms, 1000 * (time.monotonic() - due))
         self.stereo_ms.append(stereo_ms)
         t_ns = round(k / self.fps * 1e9) if self._file else time.monotonic_ns()
         self._index += 1
@@ -248,6 +252,7 @@ class SideBySideCamera(Camera):
                 "calibration": self.calib.source,
                 "depth": f"OpenCV {self.profile.stereo.matcher} on the CPU",
                 "stereo_ms": round(stereo_ms, 2),
+                "since_image_ms": round(since_ms, 2),
                 "gravity": ZED_IMU if g is not None else self._imu_note,
                 "depth_noise": {
                     "fb_px_m": self.matcher.fb,

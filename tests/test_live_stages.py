@@ -252,6 +252,19 @@ def test_capture_skips_corrupt_frames_and_reopens_after_a_disconnect() -> None:
     assert rig.watch.last_frame is not None
 
 
+def test_a_frame_is_stamped_when_its_image_arrived_as_its_backend_says() -> None:
+    from app.live.capture import _backend_s
+
+    f = WALK.frame(0)
+    assert _backend_s(f) == 0.0  # a backend that says nothing: delivered as it arrived
+    f.meta.update(stereo_ms=20.0)
+    assert _backend_s(f) == pytest.approx(0.020)  # the matching came after the image
+    f.meta.update(since_image_ms=95.0)
+    assert _backend_s(f) == pytest.approx(0.095)  # and a late read's wait before it
+    f.meta.update(since_image_ms=float("nan"))
+    assert _backend_s(f) == pytest.approx(0.020)  # nonsense is not believed
+
+
 def test_a_disconnect_marks_the_camera_down_for_the_watchdog() -> None:
     rig = Rig(stop_after_waits=1)  # the walk ends at the first backoff wait
     shared: dict[str, Any] = {"script": ["lost"], "stays_lost": True}

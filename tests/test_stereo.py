@@ -296,6 +296,22 @@ def test_realtime_playback_is_paced(stereo_walk: Path) -> None:
     assert len(frames) == 5
     assert elapsed >= 4 / 15 - 0.01  # never faster than the video's 15 Hz
     assert [f.t_ns for f in frames] == [round(k / 15 * 1e9) for k in range(5)]
+    assert all(f.meta["since_image_ms"] >= f.meta["stereo_ms"] for f in frames)
+
+
+def test_a_frame_read_late_says_how_long_its_image_waited(stereo_walk: Path) -> None:
+    # played in real time, frame k's image is there at k / fps: a reader 0.3 s late finds the
+    # first frames waiting, and glass-to-cue must count that wait, not only the matching
+    import time
+
+    cam = create_camera(
+        "zedmini-uvc", device=str(stereo_walk / "sbs.avi"), calibration=stereo_walk / "SN1000.conf"
+    )
+    with cam:
+        time.sleep(0.3)
+        first, second = cam.read(), cam.read()
+    assert first.meta["since_image_ms"] >= 300.0 > first.meta["stereo_ms"]
+    assert second.meta["since_image_ms"] >= 300.0 - 1000 / 15
 
 
 def test_zed_without_sdk_falls_back_to_uvc() -> None:

@@ -1,8 +1,9 @@
 """The capture stage: read the camera, stamp each frame, hand it on; reopen a lost camera.
 
-Each frame is stamped when the camera delivers it, less the time its backend spent computing
-it after the image arrived (a stereo backend's matching, `meta["stereo_ms"]`), so glass-to-cue
-counts that stage too. A full queue drops its oldest frame, so
+Each frame is stamped when the camera delivers it, less the time its backend says passed since
+its image arrived (a stereo backend's matching, `meta["stereo_ms"]`, and for a video played in
+real time any wait of a frame read late, `meta["since_image_ms"]`), so glass-to-cue counts
+that stage too. A full queue drops its oldest frame, so
 capture never waits and the model always gets the newest view; the depth-only check gets every
 frame. For `--fast` replay there is no glass to keep up with: the replay is read ahead
 losslessly and a frame counts as captured when the model takes it.
@@ -30,9 +31,14 @@ from devices.walk import WalkError
 
 
 def _backend_s(frame: Frame) -> float:
-    """Seconds the camera's backend spent on `frame` after its image arrived (0 if unsaid)."""
-    ms = frame.meta.get("stereo_ms", 0.0)
-    return float(ms) / 1000.0 if isinstance(ms, (int, float)) and 0 < ms < 10_000 else 0.0
+    """Seconds from `frame`'s image arriving to its delivery, as its backend says: the time
+    since the image arrived (`meta["since_image_ms"]`, which counts a late read's wait), else
+    the time computing it (`meta["stereo_ms"]`), else 0."""
+    for key in ("since_image_ms", "stereo_ms"):
+        ms = frame.meta.get(key)
+        if isinstance(ms, (int, float)) and 0 < ms < 10_000:
+            return float(ms) / 1000.0
+    return 0.0
 
 
 class Capture(Stage):
