@@ -11,7 +11,7 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import cv2
 import numpy as np
@@ -150,11 +150,12 @@ class Segmenter:
         model_path: Path | str,
         threads: int | None = None,
         confidence: bool = False,
-        spin: bool = True,
+        spin: bool | Literal["run"] = True,
     ) -> None:
-        """threads: onnxruntime intra-op threads [all cores]; spin: let idle worker threads
-        busy-wait for the next run (fastest alone; `spin=False` leaves the cores to the other
-        stages of the live loop)."""
+        """threads: onnxruntime intra-op threads [all cores]; spin: whether idle worker threads
+        busy-wait for work: True, always (fastest alone, but they go on spinning after each
+        run); "run", only within a run (they stop at its end and sleep until the next, leaving
+        the cores to the other stages of the live loop); False, never."""
         import onnxruntime as ort
 
         self.path = Path(model_path)
@@ -168,8 +169,10 @@ class Segmenter:
             opts.intra_op_num_threads = threads
             opts.inter_op_num_threads = 1
         opts.log_severity_level = 3
-        if not spin:
+        if spin is False:
             opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        elif spin == "run":
+            opts.add_session_config_entry("session.force_spinning_stop", "1")
         try:
             self.session = ort.InferenceSession(
                 str(self.path), sess_options=opts, providers=["CPUExecutionProvider"]

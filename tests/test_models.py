@@ -87,6 +87,24 @@ def test_roles_come_from_the_onnx_metadata(tmp_path) -> None:  # type: ignore[no
     assert np.array_equal(seg.segment_image(rgb).classes, out.classes)
 
 
+def test_onnxruntime_threads_spin_as_asked(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = create_model("enet", N).eval()
+    meta = ModelMeta(model="enet", label_set=LABELS, width=64, height=48)
+    path = export_onnx(model, meta, tmp_path / "m.onnx")
+
+    def entry(seg: Segmenter, key: str) -> str | None:
+        try:
+            return str(seg.session.get_session_options().get_session_config_entry(key))
+        except RuntimeError:  # onnxruntime's answer for a key never set: its default
+            return None
+
+    stop, allow = "session.force_spinning_stop", "session.intra_op.allow_spinning"
+    always, within, never = (Segmenter(path, spin=s) for s in (True, "run", False))
+    assert (entry(always, stop), entry(always, allow)) == (None, None)
+    assert (entry(within, stop), entry(within, allow)) == ("1", None)  # spins, stops at the end
+    assert (entry(never, stop), entry(never, allow)) == (None, "0")
+
+
 def test_bad_model_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ModelError, match="model file not found"):
         Segmenter(tmp_path / "none.onnx")

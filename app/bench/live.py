@@ -123,7 +123,7 @@ def pipeline(
         loop = LiveLoop(
             camera
             or (lambda: ReplayCamera(walk, realtime=not fast, loop=fast, labels=False)),  # as run
-            lambda: Segmenter(model, spin=False),  # as `assist run` does
+            lambda: Segmenter(model, spin="run"),  # as `assist run` does
             opts,
         )
         samples: list[tuple[int, float]] = []

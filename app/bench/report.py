@@ -303,7 +303,7 @@ COMMANDS = {
     "bench_models.json": "assist bench --models erfpsp-seq ... --sizes 320x240 --backends ort-fp32 --json docs/results/bench_models.json",
     "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
     "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 300 --json docs/results/feedback_stereo.json",
-    "live_stereo.json": "assist bench --suite live --depth stereo --json docs/results/live_stereo.json",
+    "live_stereo.json": "assist bench --suite live --depth stereo --reps 5 --json docs/results/live_stereo.json",
     "watchdog.json": "assist bench --suite watchdog --seconds 120 --reps 3 --json docs/results/watchdog.json",
     "studio.json": "assist bench --suite studio --reps 3 --json docs/results/studio.json",
 }

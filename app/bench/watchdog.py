@@ -124,7 +124,7 @@ def run(
             lambda: StallingCamera(
                 ReplayCamera(walk, realtime=True, loop=True, labels=False), cam_faults, t0
             ),
-            lambda: HangingSegmenter(Segmenter(model, spin=False), model_faults, t0),
+            lambda: HangingSegmenter(Segmenter(model, spin="run"), model_faults, t0),
             opts,
         )
         t0[0] = loop.t_start

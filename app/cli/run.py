@@ -138,9 +138,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     if opts.repeat_input is not None:
         print("press Enter to hear the last cue again", file=sys.stderr)
-    # spin=False: idle onnxruntime threads sleep and leave the cores to the other stages
+    # spin="run": onnxruntime's threads spin only within a run, then sleep and leave the
+    # cores to the other stages (the stereo matching of the next frame, the planner)
     loop = LiveLoop(
-        lambda: create_camera(args.camera, **options), lambda: Segmenter(model, spin=False), opts
+        lambda: create_camera(args.camera, **options), lambda: Segmenter(model, spin="run"), opts
     )
     return _report(args, loop.run(), opts)
 
