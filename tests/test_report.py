@@ -46,7 +46,7 @@ def test_figures_are_read_from_the_json_and_judged(tmp_path: Path) -> None:
             }
         )
     )
-    # the live stereo ratio: each cue over its repetition's model time where the file has it
+    # the live stereo ratio: each cue over the model's time around its pass, where the file has it
     live = tmp_path / "live_stereo.json"
     live.write_text(json.dumps({"glass_to_cue_p95_ms": 150.0, "model_only_latency_ms": 50.0}))
     assert "stereo depth | <= 2.00 | 3.00 | missed |" in report(tmp_path)

@@ -118,7 +118,8 @@ def _speed_ratio(d: dict[str, Any]) -> float | None:
 
 def _live_ratio(d: dict[str, Any]) -> float | None:
     """The live loop's glass-to-cue p95 over the model's own time, fed by the stereo backend
-    (each cue over its repetition's model time; older files: pooled p95 over the median)."""
+    (each cue over the model's time around its own pass; files written before that was
+    measured: the pooled p95 over the median model time)."""
     if d.get("glass_to_cue_over_model_p95") is not None:
         return float(d["glass_to_cue_over_model_p95"])
     cue, model = d.get("glass_to_cue_p95_ms"), d.get("model_only_latency_ms")
