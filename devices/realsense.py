@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -100,6 +101,15 @@ class RealSenseCamera(Camera):
             cfg.enable_stream(rs.stream.depth, p.width, p.height, rs.format.z16, int(p.fps))
             cfg.enable_stream(rs.stream.color, p.width, p.height, rs.format.rgb8, int(p.fps))
         self._pipe = rs.pipeline()
+        if self.playback is not None:
+            # The pipeline reuses the playback device that resolving the config loads, so the
+            # file can leave real time before its first frame is read: nothing dispatched in
+            # real time can then be dropped, or arrive after a rewind out of order.
+            try:
+                resolved = cfg.resolve(self._pipe)
+            except RuntimeError as exc:
+                raise CameraError(f"RealSense could not open {self.playback}: {exc}") from None
+            resolved.get_device().as_playback().set_real_time(self.realtime)
         try:
             started = self._pipe.start(cfg)
         except RuntimeError as exc:
@@ -107,14 +117,14 @@ class RealSenseCamera(Camera):
                 f"RealSense could not start{' ' + str(self.playback) if self.playback else ''}: {exc}"
             ) from None
         device = started.get_device()
-        self._delivered: set[tuple[int, float]] = set()
+        self._last_t = -math.inf
         if self.playback is not None:
             playback = device.as_playback()
-            playback.set_real_time(self.realtime)
-            if not self.realtime:
-                # the pipeline starts the file in real time, so frames dispatched before the
-                # switch may already be dropped: discard what it queued, then rewind and replay
-                # from the start (any duplicate still in flight is skipped)
+            if playback.is_real_time() != self.realtime:
+                # a librealsense that started another device: it plays in real time, so frames
+                # dispatched before the switch may already be dropped; discard what it queued,
+                # then rewind and replay from the start (read() skips what came out of order)
+                playback.set_real_time(self.realtime)
                 while self._pipe.poll_for_frames():
                     pass
                 playback.seek(datetime.timedelta(0))
@@ -168,9 +178,9 @@ class RealSenseCamera(Camera):
                 raise CameraError(f"no frame from the RealSense camera within {self.timeout_ms} ms")
             raw = frames.get_color_frame()
             if self.playback is not None and raw:
-                key = (int(raw.get_frame_number()), float(raw.get_timestamp()))
-                if key in self._delivered:  # replayed by the rewind in open()
-                    continue
+                t = float(raw.get_timestamp())
+                if t <= self._last_t:
+                    continue  # replayed, or dispatched before the rewind in open()
             for step in self._chain:
                 frames = step.process(frames).as_frameset()
             if self._align is not None:
@@ -179,7 +189,7 @@ class RealSenseCamera(Camera):
             if depth and color:
                 break
         if self.playback is not None and raw:
-            self._delivered.add(key)
+            self._last_t = t
         z = np.asanyarray(depth.get_data()).astype(np.float32) * np.float32(self.depth_scale)
         z[z == 0] = np.nan
         rgb = np.ascontiguousarray(np.asanyarray(color.get_data())[..., :3])

@@ -139,6 +139,39 @@ def test_a_slow_reader_gets_every_frame_once(recording) -> None:  # type: ignore
             assert numbers == sorted(set(numbers)) and len(numbers) == stored_frames(path)
 
 
+def test_a_late_switch_out_of_real_time_keeps_the_order(recording, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A librealsense whose pipeline starts a device other than the resolved one plays the file
+    in real time until open() switches it off and rewinds; a frame dispatched before the rewind
+    may then arrive after it, and read() skips it, so timestamps only increase."""
+    path, _ = recording
+    resolve, seek = rs.config.resolve, rs.playback.seek
+
+    def elsewhere(cfg, pipe):  # type: ignore[no-untyped-def]
+        # the file loaded into another pipeline's context: the started device stays real time
+        other = rs.config()
+        other.enable_device_from_file(str(path), repeat_playback=False)
+        return resolve(other, rs.pipeline())
+
+    seeks = []
+
+    def counted(pb, t):  # type: ignore[no-untyped-def]
+        seeks.append(t)
+        return seek(pb, t)
+
+    monkeypatch.setattr(rs.config, "resolve", elsewhere)
+    monkeypatch.setattr(rs.playback, "seek", counted)
+    for _ in range(3):
+        with create_camera("d435", playback=path) as cam:
+            stamps, numbers = [], []
+            for f in cam:
+                stamps.append(f.t_ns)
+                numbers.append(f.meta["frame_number"])
+                time.sleep(0.05)
+        assert stamps == sorted(set(stamps)) and numbers == sorted(set(numbers))
+        assert len(numbers) >= stored_frames(path) - 2  # at most the frames in flight are lost
+    assert len(seeks) == 3  # the rewind ran each time
+
+
 def test_walk_import_converts_a_db3(recording, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     path, written = recording
     assert main(["walk", "import", str(path), "--out", str(tmp_path / "w"), "-q"]) == 0
