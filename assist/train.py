@@ -92,7 +92,9 @@ class InitConfig:
     # a plain state dict (e.g. the Cityscapes ESPNetv2 files in ../shared/weights/), every tensor
     # loaded strictly but the classifier, mapped onto the label set (assist.models.pretrained);
     # or an `assist train` checkpoint (.pt) of the same model and label set, loaded whole, to
-    # fine-tune an earlier run.
+    # fine-tune an earlier run; or an `assist export` ONNX file of the same model and label set
+    # (e.g. config/models/default.onnx), its weights read back (assist.models.reimport), to
+    # continue from a shipped model whose checkpoint is gone.
     weights: str = spec()
 
 
@@ -178,6 +180,8 @@ class TrainConfig:
 
 MEAN = (0.485, 0.456, 0.406)
 STD = (0.229, 0.224, 0.225)
+# Training samples an exported model's folded batch norms are recalibrated on (init: *.onnx).
+RECALIBRATE_IMAGES = 128
 
 
 def focal_loss(
@@ -538,7 +542,7 @@ def train(
     )
     model = create_model(cfg.model, n)
     if cfg.init is not None and not (resume and (out / "last.pt").exists()):
-        fresh = _init(model, cfg, labels)
+        fresh = _init(model, cfg, labels, data)
         if main and progress:
             print(
                 f"started from {cfg.init.weights}"
@@ -707,10 +711,23 @@ def train(
     return history[-1] if history else {}
 
 
-def _init(model: nn.Module, cfg: TrainConfig, labels: LabelSet) -> list[str]:
-    """Load `init.weights` into `model`; the classes whose classifier rows start fresh."""
+def _init(model: nn.Module, cfg: TrainConfig, labels: LabelSet, data: TrainSet) -> list[str]:
+    """Load `init.weights` into `model`; the classes whose classifier rows start fresh. An
+    exported model's folded batch norms are recalibrated on the first `RECALIBRATE_IMAGES`
+    training samples (assist/models/reimport.py)."""
     assert cfg.init is not None
     path = Path(cfg.init.weights)
+    if path.suffix == ".onnx":
+        from assist.models.reimport import load_onnx_weights, recalibrate
+
+        done = load_onnx_weights(model, path, labels, cfg.model)
+        count = min(RECALIBRATE_IMAGES, len(data))
+        batches = (
+            torch.stack([data[i][0] for i in range(start, min(start + cfg.batch_size, count))])
+            for start in range(0, count, cfg.batch_size)
+        )
+        recalibrate(model, done.folded, batches)
+        return []
     if path.suffix != ".pt":
         from assist.models.pretrained import load_pretrained
 
