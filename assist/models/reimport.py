@@ -34,6 +34,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from assist.models.stats import probe
 from assist.runtime import ModelError, ModelMeta
 from devices.labels import LabelSet
 
@@ -91,12 +92,7 @@ def _paired_norms(model: nn.Module, width: int, height: int) -> dict[nn.Conv2d, 
                     pairs[entry[0]] = mod  # type: ignore[assignment]
 
             hooks.append(m.register_forward_pre_hook(seen))
-    try:
-        with torch.inference_mode():
-            model(torch.zeros(1, 3, height, width))
-    finally:
-        for h in hooks:
-            h.remove()
+    probe(model, hooks, width, height)
     return pairs
 
 

@@ -1,9 +1,11 @@
-"""Parameter and multiply-accumulate counts of a model at an input size (forward hooks)."""
+"""Parameter and multiply-accumulate counts of a model at an input size (forward hooks), and
+the one-pass probe that runs such hooks."""
 
 from __future__ import annotations
 
 import torch
 from torch import nn
+from torch.utils.hooks import RemovableHandle
 
 
 def count_params(model: nn.Module) -> int:
@@ -42,6 +44,13 @@ def count_macs(model: nn.Module, width: int, height: int) -> int:
             hooks.append(m.register_forward_hook(deconv_hook))
         elif isinstance(m, nn.Linear):
             hooks.append(m.register_forward_hook(linear_hook))
+    probe(model, hooks, width, height)
+    return total
+
+
+def probe(model: nn.Module, hooks: list[RemovableHandle], width: int, height: int) -> None:
+    """One eval-mode pass of a black `width` x `height` image through `model`, for what its
+    `hooks` record; the hooks are removed and the model's mode restored afterwards."""
     was_training = model.training
     model.eval()
     try:
@@ -51,4 +60,3 @@ def count_macs(model: nn.Module, width: int, height: int) -> int:
         for h in hooks:
             h.remove()
         model.train(was_training)
-    return total
