@@ -74,6 +74,29 @@ def test_figures_are_read_from_the_json_and_judged(tmp_path: Path) -> None:
     assert not update(readme, tmp_path)
 
 
+def test_the_speed_ratio_times_the_default_at_its_own_input(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The default is timed at the input size its metadata names (a 320x240 frame is resized to
+    it), erfpsp-seq at 320x240, both from the same run."""
+    import app.bench.report as rep
+
+    def entry(model: str, w: int, h: int, ms: float) -> dict[str, object]:
+        return {"model": model, "backend": "ort-fp32", "width": w, "height": h, "ms_median": ms}
+
+    entries = [
+        entry("erfpsp-seq", 320, 240, 50.0),
+        entry("erfpsp-seq", 352, 264, 60.0),
+        entry("espnetv2-s2", 320, 240, 40.0),
+        entry("espnetv2-s2", 352, 264, 48.0),
+    ]
+    (tmp_path / "bench_models.json").write_text(json.dumps({"entries": entries}))
+    monkeypatch.setattr(rep, "_default_architecture", lambda: ("espnetv2-s2", 352, 264))
+    assert "erfpsp-seq time (320x240), onnxruntime fp32 | <= 1.00 | 0.96 | met |" in report(
+        tmp_path
+    )
+    monkeypatch.setattr(rep, "_default_architecture", lambda: ("espnetv2-s2", 384, 288))
+    assert "onnxruntime fp32 | <= 1.00 | not measured |" in report(tmp_path)
+
+
 def test_report_command_prints_the_table(capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["bench", "--report"]) == 0
     assert "| target | goal | measured |" in capsys.readouterr().out

@@ -116,20 +116,31 @@ def run_models(
     progress: bool = True,
     rounds: int = 3,
 ) -> tuple[dict[str, float], list[Entry]]:
-    """Per model: prepare every size x backend, then time them interleaved over `rounds` rounds
-    (medians over all rounds), so ratios between backends and sizes share the same moments of a
-    shared machine's varying speed. The peak is measured before and after; the best is used."""
+    """Prepare every model x size x backend, then time them all interleaved over `rounds`
+    rounds (medians over all rounds), so ratios between models, backends and sizes share the
+    same moments of a shared machine's varying speed. The peak is measured before and after;
+    the best is used."""
     names = models or model_names()
     for n in names:
         if n not in model_names():
             raise ValueError(f"unknown model '{n}'; valid names: {', '.join(model_names())}")
     torch.set_num_threads(threads)
     peak = gemm_peak(threads)
-    entries: list[Entry] = []
     data: dict[tuple[int, int], list[np.ndarray]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name in tqdm(names, desc="bench", unit="model", disable=not progress):
-            entries += bench_model(name, sizes, backends, threads, Path(tmp), data, rounds)
+        cases = [
+            prepare_model(name, sizes, backends, threads, Path(tmp), data)
+            for name in tqdm(names, desc="prepare", unit="model", disable=not progress)
+        ]
+        samples: list[dict[tuple[str, int, int], list[float]]] = [
+            {k: [] for k in c.runners} for c in cases
+        ]
+        with torch.inference_mode():
+            for _ in tqdm(range(rounds), desc="bench", unit="round", disable=not progress):
+                for case, times in zip(cases, samples, strict=True):
+                    for case_key, fn in case.runners.items():
+                        times[case_key] += timed(fn, budget_s=1.0, min_runs=3, max_runs=12)
+    entries = [e for c, t in zip(cases, samples, strict=True) for e in c.entries(t)]
     after = gemm_peak(threads)
     for key in ("torch_gflop_s", "ort_gflop_s", "peak_gflop_s"):
         peak[key] = max(peak[key], after[key])
@@ -138,16 +149,49 @@ def run_models(
     return peak, entries
 
 
-def bench_model(
+@dataclass
+class Prepared:
+    """One model ready to time: a runner per (backend, width, height), its GFLOP per size and
+    int8 agreement per size."""
+
+    name: str
+    runners: dict[tuple[str, int, int], Callable[[], object]]
+    gflops: dict[tuple[int, int], float]
+    agreement: dict[tuple[int, int], float]
+
+    def entries(self, samples: dict[tuple[str, int, int], list[float]]) -> list[Entry]:
+        out = []
+        for (backend, w, h), times in samples.items():
+            med = statistics.median(times)
+            g = self.gflops[(w, h)]
+            agree = self.agreement.get((w, h)) if backend == "ort-int8" else None
+            out.append(
+                Entry(
+                    self.name,
+                    backend,
+                    w,
+                    h,
+                    round(1000 * med, 2),
+                    round(1 / med, 2),
+                    round(g, 3),
+                    round(g / med, 1),
+                    0.0,
+                    len(times),
+                    None if agree is None else round(agree, 4),
+                )
+            )
+        return out
+
+
+def prepare_model(
     name: str,
     sizes: tuple[tuple[int, int], ...],
     backends: tuple[str, ...],
     threads: int,
     tmp: Path,
     data: dict[tuple[int, int], list[np.ndarray]],
-    rounds: int,
-) -> list[Entry]:
-    """One model at every size on each requested backend, timed in interleaved rounds."""
+) -> Prepared:
+    """One model at every size on each requested backend: exported, quantised and loaded."""
     labels = load_label_set("assist")
     model = create_model(name, len(labels.classes)).eval()
     runners: dict[tuple[str, int, int], Callable[[], object]] = {}
@@ -183,32 +227,7 @@ def bench_model(
                 )
             )
             runners[("ort-int8", w, h)] = partial(seg8.logits, xn)
-    samples: dict[tuple[str, int, int], list[float]] = {k: [] for k in runners}
-    with torch.inference_mode():
-        for _ in range(rounds):
-            for key, fn in runners.items():
-                samples[key] += timed(fn, budget_s=1.0, min_runs=3, max_runs=12)
-    out = []
-    for (backend, w, h), times in samples.items():
-        med = statistics.median(times)
-        g = gflops[(w, h)]
-        agree = agreement.get((w, h)) if backend == "ort-int8" else None
-        out.append(
-            Entry(
-                name,
-                backend,
-                w,
-                h,
-                round(1000 * med, 2),
-                round(1 / med, 2),
-                round(g, 3),
-                round(g / med, 1),
-                0.0,
-                len(times),
-                None if agree is None else round(agree, 4),
-            )
-        )
-    return out
+    return Prepared(name, runners, gflops, agreement)
 
 
 def format_table(peak: dict[str, float], entries: list[Entry]) -> str:

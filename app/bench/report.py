@@ -91,29 +91,31 @@ def _stereo(key: str, bin_m: str | None = None) -> Callable[[Any], float | None]
     return read
 
 
-def _default_architecture() -> str | None:
-    """The model name in the shipped default's ONNX metadata."""
+def _default_architecture() -> tuple[str, int, int] | None:
+    """The model name and input size in the shipped default's ONNX metadata."""
     from app.segment import DEFAULT_MODEL
     from assist.runtime import ModelError, Segmenter
 
     try:
-        return Segmenter(DEFAULT_MODEL, threads=1).meta.model
+        meta = Segmenter(DEFAULT_MODEL, threads=1).meta
     except ModelError:
         return None
+    return meta.model, meta.width, meta.height
 
 
 def _speed_ratio(d: dict[str, Any]) -> float | None:
-    """ms of the default model's architecture over erfpsp-seq's, onnxruntime fp32, 320x240, in
-    the same `assist bench` run."""
+    """ms of the default model's architecture at its own input size (to which a 320x240 frame
+    is resized) over erfpsp-seq's at 320x240, onnxruntime fp32, in the same `assist bench` run."""
     ms = {
-        e["model"]: e["ms_median"]
+        (e["model"], e["width"], e["height"]): e["ms_median"]
         for e in d.get("entries", [])
-        if e["backend"] == "ort-fp32" and (e["width"], e["height"]) == (320, 240)
+        if e["backend"] == "ort-fp32"
     }
     default = _default_architecture()
-    if default not in ms or "erfpsp-seq" not in ms:
+    seq = ms.get(("erfpsp-seq", 320, 240))
+    if default is None or default not in ms or seq is None:
         return None
-    return float(ms[default] / ms["erfpsp-seq"])
+    return float(ms[default] / seq)
 
 
 def _live_ratio(d: dict[str, Any]) -> float | None:
@@ -207,7 +209,7 @@ ROWS = (
         lambda v: v >= 90.0,
     ),
     Row(
-        "default model time / erfpsp-seq time, 320x240, onnxruntime fp32",
+        "default model time (its input) / erfpsp-seq time (320x240), onnxruntime fp32",
         "<= 1.00",
         "bench_models.json",
         _speed_ratio,
@@ -301,7 +303,7 @@ COMMANDS = {
     "eval_heldout.json": "assist eval --model config/models/*.onnx --data walks:DIR... (seed 901, every camera) --json docs/results/eval_heldout.json",
     "bench_feedback_model.json": "assist bench --suite feedback --masks model --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback_model.json",
     "bench_feedback.json": "assist bench --suite feedback --seeds 8 13 --frames 300 --json docs/results/bench_feedback.json",
-    "bench_models.json": "assist bench --models erfpsp-seq ... --sizes 320x240 --backends ort-fp32 --json docs/results/bench_models.json",
+    "bench_models.json": "assist bench --models erfpsp-seq espnetv2-s2 --sizes 320x240 352x264 --backends ort-fp32 --threads 2 --json docs/results/bench_models.json",
     "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
     "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 300 --json docs/results/feedback_stereo.json",
     "live_stereo.json": "assist bench --suite live --depth stereo --reps 5 --json docs/results/live_stereo.json",
