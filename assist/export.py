@@ -122,15 +122,11 @@ def parity(ref: np.ndarray, got: np.ndarray) -> Parity:
     return Parity(err, scale, float(same.mean()), outside, ok)
 
 
-def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int = OPSET) -> Path:
-    """Export at the metadata's input size (NCHW float32 `image` -> `logits`), metadata inside."""
-    import onnx
-
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    model = model.eval()
-    dummy = torch.zeros(1, 3, meta.height, meta.width)
-    _check_classes(model, meta)
+def trace_onnx(model: nn.Module, width: int, height: int, dest: Any, opset: int = OPSET) -> None:
+    """The graph of `model` (in eval mode) at a fixed `width` x `height`, written to `dest` (a
+    path or a binary file object): every export, and the reference graph that
+    assist/models/reimport.py matches an export against, is made here, with the same settings."""
+    dummy = torch.zeros(1, 3, height, width)
     with torch.inference_mode(), warnings.catch_warnings():
         # sizes are fixed at export by design (the runtime resizes to the model's input)
         warnings.simplefilter("ignore", torch.jit.TracerWarning)
@@ -138,13 +134,24 @@ def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int =
         torch.onnx.export(
             model,
             (dummy,),
-            str(out),
+            dest,
             input_names=["image"],
             output_names=["logits"],
             opset_version=opset,
             dynamo=False,
             do_constant_folding=True,
         )
+
+
+def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int = OPSET) -> Path:
+    """Export at the metadata's input size (NCHW float32 `image` -> `logits`), metadata inside."""
+    import onnx
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    model = model.eval()
+    _check_classes(model, meta)
+    trace_onnx(model, meta.width, meta.height, str(out), opset)
     proto = onnx.load(str(out))
     for key, value in meta.to_props().items():
         entry = proto.metadata_props.add()

@@ -24,11 +24,10 @@ loaded model is checked against the file itself in onnxruntime (`assist.export.p
 from __future__ import annotations
 
 import io
-import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, cast
+from typing import cast
 
 import numpy as np
 import torch
@@ -109,19 +108,10 @@ def _unused(model: nn.Module, width: int, height: int) -> set[str]:
 def _export_proto(model: nn.Module, width: int, height: int, opset: int) -> object:
     import onnx
 
+    from assist.export import trace_onnx
+
     buf = io.BytesIO()
-    with torch.inference_mode(), warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        torch.onnx.export(
-            model,
-            (torch.zeros(1, 3, height, width),),
-            cast(Any, buf),  # a file object is accepted, though typed as a path
-            input_names=["image"],
-            output_names=["logits"],
-            opset_version=opset,
-            dynamo=False,
-            do_constant_folding=True,
-        )
+    trace_onnx(model, width, height, buf, opset)
     return onnx.load_from_string(buf.getvalue())
 
 
