@@ -27,7 +27,7 @@ import io
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -50,16 +50,25 @@ class Reimported:
     tensors: int = 0  # torch tensors loaded from the file
 
 
-def read_meta(path: Path) -> ModelMeta:
+def _load(path: Path) -> Any:
+    """The ONNX file, or a ReimportError naming it."""
     import onnx
 
     if not path.is_file():
         raise ReimportError(f"{path}: ONNX model not found")
     try:
-        proto = onnx.load(str(path), load_external_data=False)
+        return onnx.load(str(path))
     except Exception as exc:  # onnx raises DecodeError and others for a bad file
         raise ReimportError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
+
+
+def _meta(proto: Any, path: Path) -> ModelMeta:
     return ModelMeta.from_props({p.key: p.value for p in proto.metadata_props}, str(path))
+
+
+def read_meta(path: Path) -> ModelMeta:
+    """The assist metadata of the ONNX file `path`."""
+    return _meta(_load(path), path)
 
 
 def _norm(bn: nn.BatchNorm2d) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -141,12 +150,11 @@ def load_onnx_weights(
 ) -> Reimported:
     """Load the weights of the assist ONNX export `path` into `model` (built as `name` for
     `labels`), every trainable tensor strictly; raises ReimportError naming what does not fit."""
-    import onnx
-
-    from assist.export import OPSET, parity
+    from assist.export import OPSET
 
     path = Path(path)
-    meta = read_meta(path)
+    proto = _load(path)
+    meta = _meta(proto, path)
     if meta.model != name or [c.name for c in meta.label_set.classes] != [
         c.name for c in labels.classes
     ]:
@@ -154,7 +162,6 @@ def load_onnx_weights(
             f"init.weights: {path} is a {meta.model} export for label set "
             f"'{meta.label_set.name}'; the recipe trains {name} for '{labels.name}'"
         )
-    proto = onnx.load(str(path))
     opset = next((o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")), OPSET)
     w, h = meta.width, meta.height
     model.eval()
@@ -269,19 +276,21 @@ def load_onnx_weights(
     state = model.state_dict()
     state.update(loaded)
     model.load_state_dict(state, strict=True)
-    _check_against_file(model, path, w, h, parity)
+    _check_against_file(model, path, w, h)
     return Reimported(folded=folded, tensors=len(loaded))
 
 
-def _check_against_file(model: nn.Module, path: Path, w: int, h: int, parity: object) -> None:
+def _check_against_file(model: nn.Module, path: Path, w: int, h: int) -> None:
     import onnxruntime as ort
+
+    from assist.export import parity
 
     x = torch.rand(1, 3, h, w, generator=torch.Generator().manual_seed(1)) * 4 - 2
     with torch.inference_mode():
         ref = model.eval()(x).numpy()
     sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     got = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
-    check = parity(ref, got)  # type: ignore[operator]
+    check = parity(ref, got)
     if not check.ok:
         raise ReimportError(
             f"{path}: the weights read back do not reproduce the file (largest logit difference "
