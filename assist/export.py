@@ -143,6 +143,49 @@ def trace_onnx(model: nn.Module, width: int, height: int, dest: Any, opset: int 
         )
 
 
+def leaky_prelus(proto: Any) -> int:
+    """Rewrite, in place, each PRelu of the ONNX graph `proto` whose slope is a single number
+    as the LeakyRelu it equals; returns how many. onnxruntime fuses LeakyRelu into the
+    convolution before it and keeps its blocked memory layout across it, but runs PRelu as a
+    separate broadcast pass between layout reorders (a model with one slope per layer,
+    `assist.models.espnetv2.share_slopes`, gains from this)."""
+    from onnx import helper, numpy_helper
+
+    graph = proto.graph
+    inits = {i.name: i for i in graph.initializer}
+    # the exporter shares equal tensors, passing one initializer on through Identity nodes
+    for node in graph.node:
+        if node.op_type == "Identity" and node.input[0] in inits:
+            inits[node.output[0]] = inits[node.input[0]]
+    count = 0
+    for node in graph.node:
+        slope = inits.get(node.input[1]) if node.op_type == "PRelu" else None
+        if slope is None or int(np.prod(slope.dims)) != 1:
+            continue
+        alpha = float(numpy_helper.to_array(slope).reshape(()))
+        new = helper.make_node("LeakyRelu", [node.input[0]], list(node.output), name=node.name)
+        new.attribute.append(helper.make_attribute("alpha", alpha))
+        node.CopyFrom(new)
+        count += 1
+    _drop_unused(graph)
+    return count
+
+
+def _drop_unused(graph: Any) -> None:
+    """Remove the Identity nodes and initializers that no node or output reads any more."""
+    while True:
+        read = {name for node in graph.node for name in node.input}
+        read.update(o.name for o in graph.output)
+        dead = [n for n in graph.node if n.op_type == "Identity" and n.output[0] not in read]
+        if not dead:
+            break
+        for node in dead:
+            graph.node.remove(node)
+    keep = [i for i in graph.initializer if i.name in read]
+    del graph.initializer[:]
+    graph.initializer.extend(keep)
+
+
 def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int = OPSET) -> Path:
     """Export at the metadata's input size (NCHW float32 `image` -> `logits`), metadata inside."""
     import onnx
@@ -153,6 +196,7 @@ def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int =
     _check_classes(model, meta)
     trace_onnx(model, meta.width, meta.height, str(out), opset)
     proto = onnx.load(str(out))
+    leaky_prelus(proto)
     for key, value in meta.to_props().items():
         entry = proto.metadata_props.add()
         entry.key, entry.value = key, value

@@ -32,7 +32,7 @@ from assist.data.augment import AugmentConfig, augment_soft, per_channels
 from assist.data.datasets import Mixture, SourceConfig, open_source
 from assist.eval.metrics import confusion, iou, mean_defined
 from assist.export import load_checkpoint, save_checkpoint
-from assist.models import create_model
+from assist.models import REGISTRY, create_model
 from assist.models.erfpspnet import ERFPSPNet
 from assist.runtime import ModelMeta
 from assist.teach import TeacherCache, merge_labels
@@ -714,13 +714,39 @@ def train(
 def _init(model: nn.Module, cfg: TrainConfig, labels: LabelSet, data: TrainSet) -> list[str]:
     """Load `init.weights` into `model`; the classes whose classifier rows start fresh. An
     exported model's folded batch norms are recalibrated on the first `RECALIBRATE_IMAGES`
-    training samples (assist/models/reimport.py)."""
+    training samples (assist/models/reimport.py). A variant (`ModelSpec.base`) starts from
+    its base model's weights too, or from published weights for it: they are loaded into the
+    base model, which the variant's conversion then turns into this model."""
     assert cfg.init is not None
     path = Path(cfg.init.weights)
+    spec = REGISTRY[cfg.model]
+    if spec.base is not None and spec.convert is not None and _weights_model(path) != cfg.model:
+        base = create_model(spec.base, len(labels.classes))
+        fresh = _load_init(base, path, spec.base, cfg, labels, data)
+        model.load_state_dict(spec.convert(base).state_dict())
+        return fresh
+    return _load_init(model, path, cfg.model, cfg, labels, data)
+
+
+def _weights_model(path: Path) -> str | None:
+    """The model an assist export or checkpoint was made for (None for published weights)."""
+    if path.suffix == ".onnx":
+        from assist.models.reimport import read_meta
+
+        return read_meta(path).model
+    if path.suffix == ".pt":
+        return load_checkpoint(path).meta.model
+    return None
+
+
+def _load_init(
+    model: nn.Module, path: Path, name: str, cfg: TrainConfig, labels: LabelSet, data: TrainSet
+) -> list[str]:
+    """Load `path` into `model`, built as `name`; the classes whose rows start fresh."""
     if path.suffix == ".onnx":
         from assist.models.reimport import load_onnx_weights, recalibrate
 
-        done = load_onnx_weights(model, path, labels, cfg.model)
+        done = load_onnx_weights(model, path, labels, name)
         count = min(RECALIBRATE_IMAGES, len(data))
         batches = (
             torch.stack([data[i][0] for i in range(start, min(start + cfg.batch_size, count))])
@@ -733,10 +759,10 @@ def _init(model: nn.Module, cfg: TrainConfig, labels: LabelSet, data: TrainSet) 
 
         return load_pretrained(model, path, labels)
     ck = load_checkpoint(path)
-    if ck.meta.model != cfg.model or ck.meta.label_set.name != labels.name:
+    if ck.meta.model != name or ck.meta.label_set.name != labels.name:
         raise ConfigError(
             f"init.weights: {path} is a {ck.meta.model} checkpoint for label set "
-            f"'{ck.meta.label_set.name}'; the recipe trains {cfg.model} for '{labels.name}'"
+            f"'{ck.meta.label_set.name}'; the recipe trains {name} for '{labels.name}'"
         )
     model.load_state_dict(ck.model.state_dict())
     return []

@@ -45,6 +45,41 @@ def test_onnxruntime_matches_torch(name: str, tmp_path) -> None:  # type: ignore
     np.testing.assert_allclose(seg.logits(x), ref, rtol=1e-3, atol=1e-5)
 
 
+def test_one_slope_prelus_export_as_leaky_relu(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import onnx
+
+    from assist.models.espnetv2 import share_slopes
+
+    torch.manual_seed(0)
+    conv = torch.nn.Conv2d
+    model = torch.nn.Sequential(
+        conv(3, 8, 3, padding=1), torch.nn.PReLU(8),  # per channel: stays a PRelu
+        conv(8, 8, 1), torch.nn.PReLU(1, init=-0.3),  # a negative slope
+        conv(8, 8, 1), torch.nn.PReLU(1, init=-0.3),  # the same value: one shared initializer
+        conv(8, N, 1),
+    ).eval()  # fmt: skip
+    meta = ModelMeta(model="erfpsp-seq", label_set=LABELS, width=32, height=24)
+    path = export_onnx(model, meta, tmp_path / "m.onnx")
+    ops = [n.op_type for n in onnx.load(str(path)).graph.node]
+    assert ops.count("LeakyRelu") == 2 and ops.count("PRelu") == 1
+    x = np.random.default_rng(2).standard_normal((1, 3, 24, 32)).astype(np.float32)
+    with torch.inference_mode():
+        ref = model(torch.from_numpy(x)).numpy()
+    np.testing.assert_allclose(Segmenter(path).logits(x), ref, rtol=1e-4, atol=1e-5)
+    # the variant has no per-channel slope left, so its export has no PRelu at all
+    variant = create_model("espnetv2-s2-ls", N)
+    assert {m.num_parameters for m in variant.modules() if isinstance(m, torch.nn.PReLU)} == {1}
+    one = share_slopes(torch.nn.Sequential(torch.nn.PReLU(4)))
+    with torch.no_grad():
+        assert float(one[0].weight) == pytest.approx(0.25)
+    meta = ModelMeta(model="espnetv2-s2-ls", label_set=LABELS, width=64, height=48)
+    ops = [
+        n.op_type
+        for n in onnx.load(str(export_onnx(variant, meta, tmp_path / "v.onnx"))).graph.node
+    ]
+    assert "PRelu" not in ops and ops.count("LeakyRelu") > 60
+
+
 def test_registry_and_sizes_match_the_paper() -> None:
     with pytest.raises(ValueError, match="unknown model 'erfnet'; valid names: erfpsp-seq"):
         create_model("erfnet", N)

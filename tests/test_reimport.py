@@ -16,9 +16,10 @@ from torch import nn
 from app.cli import main
 from assist.export import export_onnx
 from assist.models import create_model
+from assist.models.espnetv2 import share_slopes
 from assist.models.reimport import ReimportError, load_onnx_weights, read_meta, recalibrate
 from assist.runtime import ModelMeta
-from assist.train import load_config, train
+from assist.train import _init, load_config, train
 from devices.labels import load_label_set
 from tests.test_curbs import write_camvid
 
@@ -37,6 +38,8 @@ def trained_like(name: str, seed: int = 0) -> nn.Module:
                 m.bias.uniform_(-0.5, 0.5)
                 m.running_mean.uniform_(-0.3, 0.3)
                 m.running_var.uniform_(0.2, 3.0)
+            if isinstance(m, nn.PReLU):
+                m.weight.uniform_(-0.5, 0.5)
     return model.eval()
 
 
@@ -44,7 +47,7 @@ def export(model: nn.Module, name: str, path: Path) -> Path:
     return export_onnx(model, ModelMeta(model=name, label_set=LABELS, width=W, height=H), path)
 
 
-@pytest.mark.parametrize("name", ["erfpsp-seq", "espnetv2-s1"])
+@pytest.mark.parametrize("name", ["erfpsp-seq", "espnetv2-s1", "espnetv2-s2-ls"])
 def test_an_export_reads_back_into_the_same_model(name: str, tmp_path: Path) -> None:
     source = trained_like(name)
     path = export(source, name, tmp_path / "m.onnx")
@@ -139,6 +142,24 @@ def test_a_recipe_continues_from_an_onnx_export(tmp_path: Path) -> None:
     recipe.write_text(yaml.safe_dump(cfg))
     last = train(load_config(recipe), tmp_path / "run", progress=False)
     assert last["global_epoch"] == 1 and np.isfinite(last["loss"])
+    # a variant starts from its base model's export: the weights pass through its conversion
+    variant = copy.deepcopy(cfg)
+    variant["model"] = "espnetv2-s2-ls"
+    base = trained_like("espnetv2-s2")
+    variant["init"] = {"weights": str(export(base, "espnetv2-s2", tmp_path / "s2.onnx"))}
+    recipe.write_text(yaml.safe_dump(variant))
+    cfg_v = load_config(recipe)
+    data = [(torch.rand(3, H, W), torch.zeros(H, W, dtype=torch.long))] * 4
+    model = create_model("espnetv2-s2-ls", len(LABELS.classes))
+    assert _init(model, cfg_v, LABELS, data) == []  # type: ignore[arg-type]
+    slopes = {k: float(v) for k, v in model.state_dict().items() if k.endswith("act.weight")}
+    want = dict(base.named_modules())
+    key = "base_net.level1.act.weight"
+    assert slopes[key] == pytest.approx(float(want["base_net.level1.act"].weight.detach().mean()))
+    x = torch.rand(2, 3, H, W, generator=torch.Generator().manual_seed(5))
+    with torch.inference_mode():  # the base's function with each layer's mean slope
+        ref, got = share_slopes(copy.deepcopy(base)).eval()(x), model.eval()(x)
+    assert torch.allclose(got, ref, atol=1e-4 * float(ref.abs().max()))
     # an export of another model is refused with one line, naming both
     cfg["init"] = {
         "weights": str(export(trained_like("erfpsp-seq"), "erfpsp-seq", tmp_path / "o.onnx"))

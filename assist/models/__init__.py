@@ -12,7 +12,7 @@ from torch import nn
 
 from assist.models.enet import ENet
 from assist.models.erfpspnet import ERFPSPNet
-from assist.models.espnetv2 import ESPNetv2
+from assist.models.espnetv2 import ESPNetv2, share_slopes
 from assist.models.linknet import LinkNet
 
 
@@ -20,6 +20,10 @@ from assist.models.linknet import LinkNet
 class ModelSpec:
     build: Callable[[int], nn.Module]
     summary: str
+    # a variant made from another model: its name, and the conversion that makes this one from
+    # it (so a recipe can start a variant from that model's weights, see assist/train.py)
+    base: str | None = None
+    convert: Callable[[nn.Module], nn.Module] | None = None
 
 
 REGISTRY: dict[str, ModelSpec] = {
@@ -36,6 +40,12 @@ REGISTRY: dict[str, ModelSpec] = {
     "linknet": ModelSpec(LinkNet, "LinkNet baseline, ResNet-18 style encoder, no pretraining"),
     "espnetv2-s2": ModelSpec(
         lambda n: ESPNetv2(n, 2.0), "ESPNetv2, width scale 2.0 (Cityscapes weights in shared/)"
+    ),
+    "espnetv2-s2-ls": ModelSpec(
+        lambda n: share_slopes(ESPNetv2(n, 2.0)),
+        "ESPNetv2, width scale 2.0, one PReLU slope per layer (fused by onnxruntime)",
+        base="espnetv2-s2",
+        convert=share_slopes,
     ),
     "espnetv2-s1": ModelSpec(
         lambda n: ESPNetv2(n, 1.0), "ESPNetv2, width scale 1.0 (Cityscapes weights in shared/)"

@@ -296,6 +296,20 @@ class SkipMerge(nn.Module):
         return out
 
 
+def share_slopes(model: nn.Module) -> nn.Module:
+    """`model` with each per-channel PReLU replaced by a PReLU of one slope, started at the
+    mean of the channels' slopes (in place; returns `model`). The published network learns a
+    slope per channel; one per layer exports as LeakyRelu (`assist.export.leaky_prelus`),
+    which onnxruntime fuses into the convolution before it, where a per-channel PRelu runs as a
+    pass of its own between memory-layout reorders (`docs/training.md` has the timings)."""
+    for parent in list(model.modules()):
+        for key, child in list(parent.named_children()):
+            if isinstance(child, nn.PReLU) and child.num_parameters > 1:
+                shared = nn.PReLU(1, init=float(child.weight.detach().mean()))
+                setattr(parent, key, shared)
+    return model
+
+
 class ESPNetv2(nn.Module):
     """The segmentation network; logits at the input size."""
 

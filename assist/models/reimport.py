@@ -62,6 +62,25 @@ def _load(path: Path) -> Any:
         raise ReimportError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
 
 
+def _prelus_back(proto: Any) -> None:
+    """Undo, in place, what `assist.export.leaky_prelus` did at export: each LeakyRelu becomes
+    the one-slope PRelu it was traced as (no model here uses LeakyReLU itself), its slope an
+    initializer of the shape torch's exporter gives it, so the graph matches the reference."""
+    from onnx import helper, numpy_helper
+
+    for k, node in enumerate(proto.graph.node):
+        if node.op_type != "LeakyRelu":
+            continue
+        alpha = next((a.f for a in node.attribute if a.name == "alpha"), 0.01)
+        slope = numpy_helper.from_array(
+            np.full((1, 1, 1), alpha, np.float32), f"assist::leaky_slope_{k}"
+        )
+        proto.graph.initializer.append(slope)
+        node.CopyFrom(
+            helper.make_node("PRelu", [node.input[0], slope.name], list(node.output), node.name)
+        )
+
+
 def _meta(proto: Any, path: Path) -> ModelMeta:
     return ModelMeta.from_props({p.key: p.value for p in proto.metadata_props}, str(path))
 
@@ -154,6 +173,7 @@ def load_onnx_weights(
 
     path = Path(path)
     proto = _load(path)
+    _prelus_back(proto)
     meta = _meta(proto, path)
     if meta.model != name or [c.name for c in meta.label_set.classes] != [
         c.name for c in labels.classes
