@@ -10,6 +10,8 @@ Runs unchanged under `torchrun --nproc_per_node N` (DistributedDataParallel; glo
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
 import math
 import os
@@ -87,6 +89,18 @@ class SyntheticConfig:
 
 
 @dataclass(kw_only=True)
+class TieConfig:
+    # Epochs over which each per-channel PReLU's slopes are drawn to their layer's mean, a
+    # little after every optimiser step (linearly in steps); tied from then on.
+    epochs: int = spec(range=(1, 1000))
+    # The one-slope variant of the recipe's model (its ModelSpec.base is the recipe's model):
+    # once the slopes are tied, best.pt holds the model converted into it, which exports as
+    # LeakyRelu (assist.export.leaky_prelus). Only tied epochs can become best.pt; last.pt
+    # stays the recipe's model, for --resume.
+    variant: str = spec()
+
+
+@dataclass(kw_only=True)
 class InitConfig:
     # Weights to start from (relative paths: from the working directory): published weights as
     # a plain state dict (e.g. the Cityscapes ESPNetv2 files in ../shared/weights/), every tensor
@@ -149,6 +163,8 @@ class TrainConfig:
     distill: DistillConfig | None = spec(default=None)
     # Real curbs from a curb teacher, on the real photos whose labels have none.
     curbs: CurbsConfig | None = spec(default=None)
+    # Tie the PReLU slopes of each layer during training (a model onnxruntime runs faster).
+    tie_slopes: TieConfig | None = spec(default=None)
     # fp32, or bf16 autocast for the forward pass (the loss and the optimiser stay fp32);
     # auto: bf16 where the CPU computes it natively (AMX or AVX512-BF16), else fp32.
     precision: str = spec(default="fp32", choices=("fp32", "bf16", "auto"))
@@ -557,6 +573,15 @@ def train(
         model=cfg.model, label_set=labels, width=cfg.width, height=cfg.height, mean=MEAN, std=STD
     )
     skip = class_ids(labels, cfg.distill.skip, "distill.skip") if cfg.distill else []
+    tie = cfg.tie_slopes
+    if tie is not None:
+        spec_v = REGISTRY.get(tie.variant)
+        if spec_v is None or spec_v.base != cfg.model or spec_v.convert is None:
+            raise ConfigError(
+                f"tie_slopes.variant: '{tie.variant}' is not a one-slope variant of {cfg.model} "
+                f"(variants: {', '.join(k for k, v in REGISTRY.items() if v.base == cfg.model) or 'none'})"
+            )
+    tie_total = (tie.epochs * len(loader)) if tie is not None else 0
     weight = (
         torch.tensor(cfg.loss.class_weights, dtype=torch.float32)
         if cfg.loss.class_weights
@@ -655,6 +680,8 @@ def train(
                 optim.step()
                 losses.append(float(loss.detach()))
                 steps += 1
+                if tie is not None:
+                    tie_step(model, steps, tie_total)
                 bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}")
                 if cfg.max_steps and steps >= cfg.max_steps:
                     break
@@ -685,9 +712,17 @@ def train(
                     "history": json.dumps(history),
                     "optimizer": optim.state_dict(),
                 }
-                if stage.name == "full" and score > best:
+                tied = tie is None or steps >= tie_total
+                if stage.name == "full" and score > best and tied:
                     best = state["best"] = score
-                    save_checkpoint(out / "best.pt", model, meta, **state)
+                    if tie is None:
+                        save_checkpoint(out / "best.pt", model, meta, **state)
+                    else:
+                        variant = REGISTRY[tie.variant]
+                        assert variant.convert is not None
+                        one = variant.convert(copy.deepcopy(model))
+                        vmeta = dataclasses.replace(meta, model=tie.variant)
+                        save_checkpoint(out / "best.pt", one, vmeta, **state)
                 save_checkpoint(out / "last.pt", model, meta, **state)
                 _plot(history, out / "curves.png")
                 if progress:
@@ -726,6 +761,18 @@ def _init(model: nn.Module, cfg: TrainConfig, labels: LabelSet, data: TrainSet) 
         model.load_state_dict(spec.convert(base).state_dict())
         return fresh
     return _load_init(model, path, cfg.model, cfg, labels, data)
+
+
+def tie_step(model: nn.Module, step: int, total: int) -> None:
+    """Step `step` of `total` of drawing each per-channel PReLU's slopes to their mean: their
+    spread about it is scaled so that it falls linearly to nothing at `total`, then stays
+    nothing (the optimiser's step in between is undone only in the spread, not the mean)."""
+    keep = 0.0 if step >= total else (total - step) / (total - step + 1)
+    with torch.no_grad():
+        for m in model.modules():
+            if isinstance(m, nn.PReLU) and m.num_parameters > 1:
+                mean = m.weight.mean()
+                m.weight.copy_(mean + keep * (m.weight - mean))
 
 
 def _weights_model(path: Path) -> str | None:

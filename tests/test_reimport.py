@@ -14,13 +14,14 @@ import yaml
 from torch import nn
 
 from app.cli import main
-from assist.export import export_onnx
+from assist.export import export_onnx, load_checkpoint
 from assist.models import create_model
 from assist.models.espnetv2 import share_slopes
 from assist.models.reimport import ReimportError, load_onnx_weights, read_meta, recalibrate
 from assist.runtime import ModelMeta
-from assist.train import _init, load_config, train
+from assist.train import _init, load_config, tie_step, train
 from devices.labels import load_label_set
+from devices.schema import ConfigError
 from tests.test_curbs import write_camvid
 
 LABELS = load_label_set("assist")
@@ -166,6 +167,49 @@ def test_a_recipe_continues_from_an_onnx_export(tmp_path: Path) -> None:
     }
     recipe.write_text(yaml.safe_dump(cfg))
     assert main(["train", "--config", str(recipe), "--out", str(tmp_path / "r2"), "-q"]) == 2
+
+
+def test_tied_slopes_train_into_the_one_slope_variant(tmp_path: Path) -> None:
+    camvid = write_camvid(tmp_path / "camvid", n=4)
+    cfg = {
+        "model": "espnetv2-s2",
+        "width": W,
+        "height": H,
+        "batch_size": 2,
+        "samples_per_epoch": 4,
+        "workers": 0,
+        "init": {
+            "weights": str(export(trained_like("espnetv2-s2"), "espnetv2-s2", tmp_path / "s.onnx"))
+        },
+        "tie_slopes": {"epochs": 1, "variant": "espnetv2-s2-ls"},
+        "train": [{"kind": "camvid", "root": str(camvid)}],
+        "val": [{"kind": "camvid", "root": str(camvid)}],
+        "loss": {"kind": "ce"},
+        "stages": [{"name": "full", "epochs": 2}],
+    }
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(yaml.safe_dump(cfg))
+    train(load_config(recipe), tmp_path / "run", progress=False)
+    last, best = (load_checkpoint(tmp_path / "run" / f) for f in ("last.pt", "best.pt"))
+    assert last.meta.model == "espnetv2-s2" and best.meta.model == "espnetv2-s2-ls"
+    for m in last.model.modules():  # tied: each layer's slopes one value
+        if isinstance(m, nn.PReLU):
+            assert float(m.weight.detach().max() - m.weight.detach().min()) == 0.0
+    x = torch.rand(1, 3, H, W, generator=torch.Generator().manual_seed(6))
+    if best.state["epoch"] == 2:  # the last epoch was the best: the same function
+        with torch.inference_mode():
+            assert torch.allclose(best.model.eval()(x), last.model.eval()(x), atol=1e-5)
+    # half way, the spread of each layer's slopes is half what it was
+    model = trained_like("espnetv2-s2")
+    act = model.base_net.level1.act.weight
+    spread = float(act.max() - act.min())
+    for step in range(1, 3):
+        tie_step(model, step, 4)
+    assert float(act.max() - act.min()) == pytest.approx(spread / 2, rel=1e-5)
+    cfg["tie_slopes"] = {"epochs": 1, "variant": "espnetv2-s1"}
+    recipe.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ConfigError, match="not a one-slope variant of espnetv2-s2"):
+        train(load_config(recipe), tmp_path / "r3", progress=False)
 
 
 def test_the_shipped_default_reads_back() -> None:
