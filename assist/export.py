@@ -143,12 +143,22 @@ def trace_onnx(model: nn.Module, width: int, height: int, dest: Any, opset: int 
         )
 
 
-def leaky_prelus(proto: Any) -> int:
-    """Rewrite, in place, each PRelu of the ONNX graph `proto` whose slope is a single number
-    as the LeakyRelu it equals; returns how many. onnxruntime fuses LeakyRelu into the
-    convolution before it and keeps its blocked memory layout across it, but runs PRelu as a
-    separate broadcast pass between layout reorders (a model with one slope per layer,
-    `assist.models.espnetv2.share_slopes`, gains from this)."""
+#: The name suffix of the nodes `fast_prelus` writes, by which the reimport finds them again.
+PRELU_TAG = "::prelu"
+
+
+def fast_prelus(proto: Any) -> dict[str, int]:
+    """Rewrite, in place, the PRelu nodes of the ONNX graph `proto` as exactly equal operations
+    that onnxruntime runs faster; returns how many became each. onnxruntime runs a per-channel
+    PRelu as a broadcast pass of its own, between reorders out of and back into its blocked
+    memory layout; a PRelu took 31 % of the default model's time at 320x240 (docs/training.md).
+    - a single slope a: LeakyRelu(alpha=a), which onnxruntime fuses into the convolution before
+      it (a model with one slope per layer, `assist.models.espnetv2.share_slopes`);
+    - every slope at most 1: Max(x, a x), which is PRelu there (a x <= x where x > 0 and a x
+      >= x where x < 0); every slope at least 1: Min(x, a x);
+    - slopes on both sides of 1: left a PRelu.
+    The new nodes are named after the PRelu with `PRELU_TAG`, so assist/models/reimport.py can
+    turn them back into the PRelu that torch traces."""
     from onnx import helper, numpy_helper
 
     graph = proto.graph
@@ -157,18 +167,33 @@ def leaky_prelus(proto: Any) -> int:
     for node in graph.node:
         if node.op_type == "Identity" and node.input[0] in inits:
             inits[node.output[0]] = inits[node.input[0]]
-    count = 0
+    counts = {"LeakyRelu": 0, "Max": 0, "Min": 0, "PRelu": 0}
+    nodes = []
     for node in graph.node:
         slope = inits.get(node.input[1]) if node.op_type == "PRelu" else None
-        if slope is None or int(np.prod(slope.dims)) != 1:
+        if slope is None:
+            nodes.append(node)
             continue
-        alpha = float(numpy_helper.to_array(slope).reshape(()))
-        new = helper.make_node("LeakyRelu", [node.input[0]], list(node.output), name=node.name)
-        new.attribute.append(helper.make_attribute("alpha", alpha))
-        node.CopyFrom(new)
-        count += 1
+        a = numpy_helper.to_array(slope)
+        x, out, name = node.input[0], list(node.output), node.name + PRELU_TAG
+        if a.size == 1:
+            leaky = helper.make_node("LeakyRelu", [x], out, name=name)
+            leaky.attribute.append(helper.make_attribute("alpha", float(a.reshape(()))))
+            nodes.append(leaky)
+            counts["LeakyRelu"] += 1
+        elif a.max() <= 1.0 or a.min() >= 1.0:
+            op = "Max" if a.max() <= 1.0 else "Min"
+            scaled = node.name + PRELU_TAG + "_ax"
+            nodes.append(helper.make_node("Mul", [x, node.input[1]], [scaled], name=scaled))
+            nodes.append(helper.make_node(op, [x, scaled], out, name=name))
+            counts[op] += 1
+        else:
+            nodes.append(node)
+            counts["PRelu"] += 1
+    del graph.node[:]
+    graph.node.extend(nodes)
     _drop_unused(graph)
-    return count
+    return counts
 
 
 def _drop_unused(graph: Any) -> None:
@@ -196,7 +221,7 @@ def export_onnx(model: nn.Module, meta: ModelMeta, out: Path | str, opset: int =
     _check_classes(model, meta)
     trace_onnx(model, meta.width, meta.height, str(out), opset)
     proto = onnx.load(str(out))
-    leaky_prelus(proto)
+    fast_prelus(proto)
     for key, value in meta.to_props().items():
         entry = proto.metadata_props.add()
         entry.key, entry.value = key, value

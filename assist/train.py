@@ -95,7 +95,7 @@ class TieConfig:
     epochs: int = spec(range=(1, 1000))
     # The one-slope variant of the recipe's model (its ModelSpec.base is the recipe's model):
     # once the slopes are tied, best.pt holds the model converted into it, which exports as
-    # LeakyRelu (assist.export.leaky_prelus). Only tied epochs can become best.pt; last.pt
+    # LeakyRelu (assist.export.fast_prelus). Only tied epochs can become best.pt; last.pt
     # stays the recipe's model, for --resume.
     variant: str = spec()
 

@@ -45,27 +45,53 @@ def test_onnxruntime_matches_torch(name: str, tmp_path) -> None:  # type: ignore
     np.testing.assert_allclose(seg.logits(x), ref, rtol=1e-3, atol=1e-5)
 
 
-def test_one_slope_prelus_export_as_leaky_relu(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_prelus_export_as_the_faster_ops_they_equal(tmp_path) -> None:  # type: ignore[no-untyped-def]
     import onnx
 
+    from app.cli import main
     from assist.models.espnetv2 import share_slopes
 
     torch.manual_seed(0)
     conv = torch.nn.Conv2d
+
+    def prelu(c: int, lo: float, hi: float) -> torch.nn.PReLU:
+        p = torch.nn.PReLU(c)
+        with torch.no_grad():
+            p.weight.copy_(torch.linspace(lo, hi, c))
+        return p
+
     model = torch.nn.Sequential(
-        conv(3, 8, 3, padding=1), torch.nn.PReLU(8),  # per channel: stays a PRelu
-        conv(8, 8, 1), torch.nn.PReLU(1, init=-0.3),  # a negative slope
+        conv(3, 8, 3, padding=1), prelu(8, -0.6, 1.0),  # every slope <= 1: Max(x, a x)
+        conv(8, 8, 1), prelu(8, 1.0, 1.6),  # every slope >= 1: Min(x, a x)
+        conv(8, 8, 1), prelu(8, -0.5, 1.5),  # both sides of 1: stays a PRelu
+        conv(8, 8, 1), torch.nn.PReLU(1, init=-0.3),  # one slope: LeakyRelu
         conv(8, 8, 1), torch.nn.PReLU(1, init=-0.3),  # the same value: one shared initializer
         conv(8, N, 1),
     ).eval()  # fmt: skip
     meta = ModelMeta(model="erfpsp-seq", label_set=LABELS, width=32, height=24)
     path = export_onnx(model, meta, tmp_path / "m.onnx")
     ops = [n.op_type for n in onnx.load(str(path)).graph.node]
-    assert ops.count("LeakyRelu") == 2 and ops.count("PRelu") == 1
-    x = np.random.default_rng(2).standard_normal((1, 3, 24, 32)).astype(np.float32)
+    assert [ops.count(k) for k in ("Max", "Min", "PRelu", "LeakyRelu")] == [1, 1, 1, 2]
+    x = np.random.default_rng(2).standard_normal((1, 3, 24, 32)).astype(np.float32) * 3
     with torch.inference_mode():
         ref = model(torch.from_numpy(x)).numpy()
-    np.testing.assert_allclose(Segmenter(path).logits(x), ref, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(Segmenter(path).logits(x), ref, rtol=1e-5, atol=1e-6)
+    # an earlier export, rewritten in place by `assist export FILE.onnx`, is the same function
+    plain = tmp_path / "plain.onnx"
+    from assist.export import trace_onnx
+
+    trace_onnx(model, 32, 24, str(plain))
+    proto = onnx.load(str(plain))
+    for key, value in meta.to_props().items():
+        entry = proto.metadata_props.add()
+        entry.key, entry.value = key, value
+    onnx.save(proto, str(plain))
+    assert [n.op_type for n in proto.graph.node].count("PRelu") == 5
+    assert main(["export", str(plain), "--out", str(plain)]) == 0
+    ops = [n.op_type for n in onnx.load(str(plain)).graph.node]
+    assert [ops.count(k) for k in ("Max", "Min", "PRelu", "LeakyRelu")] == [1, 1, 1, 2]
+    np.testing.assert_allclose(Segmenter(plain).logits(x), ref, rtol=1e-5, atol=1e-6)
+    assert main(["export", str(plain), "--out", str(plain), "--size", "64x48"]) == 2
     # the variant has no per-channel slope left, so its export has no PRelu at all
     variant = create_model("espnetv2-s2-ls", N)
     assert {m.num_parameters for m in variant.modules() if isinstance(m, torch.nn.PReLU)} == {1}
@@ -73,10 +99,8 @@ def test_one_slope_prelus_export_as_leaky_relu(tmp_path) -> None:  # type: ignor
     with torch.no_grad():
         assert float(one[0].weight) == pytest.approx(0.25)
     meta = ModelMeta(model="espnetv2-s2-ls", label_set=LABELS, width=64, height=48)
-    ops = [
-        n.op_type
-        for n in onnx.load(str(export_onnx(variant, meta, tmp_path / "v.onnx"))).graph.node
-    ]
+    variant_path = export_onnx(variant, meta, tmp_path / "v.onnx")
+    ops = [n.op_type for n in onnx.load(str(variant_path)).graph.node]
     assert "PRelu" not in ops and ops.count("LeakyRelu") > 60
 
 

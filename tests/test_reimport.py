@@ -39,8 +39,10 @@ def trained_like(name: str, seed: int = 0) -> nn.Module:
                 m.bias.uniform_(-0.5, 0.5)
                 m.running_mean.uniform_(-0.3, 0.3)
                 m.running_var.uniform_(0.2, 3.0)
-            if isinstance(m, nn.PReLU):
-                m.weight.uniform_(-0.5, 0.5)
+        # slopes of every kind the export rewrites: all <= 1, all >= 1, both, one per layer
+        ranges = [(-0.5, 0.5), (1.0, 1.5), (-0.5, 1.5)]
+        for i, m in enumerate(x for x in model.modules() if isinstance(x, nn.PReLU)):
+            m.weight.uniform_(*ranges[i % 3])
     return model.eval()
 
 
@@ -202,10 +204,10 @@ def test_tied_slopes_train_into_the_one_slope_variant(tmp_path: Path) -> None:
     # half way, the spread of each layer's slopes is half what it was
     model = trained_like("espnetv2-s2")
     act = model.base_net.level1.act.weight
-    spread = float(act.max() - act.min())
+    spread = float(act.detach().max() - act.detach().min())
     for step in range(1, 3):
         tie_step(model, step, 4)
-    assert float(act.max() - act.min()) == pytest.approx(spread / 2, rel=1e-5)
+    assert float(act.detach().max() - act.detach().min()) == pytest.approx(spread / 2, rel=1e-5)
     cfg["tie_slopes"] = {"epochs": 1, "variant": "espnetv2-s1"}
     recipe.write_text(yaml.safe_dump(cfg))
     with pytest.raises(ConfigError, match="not a one-slope variant of espnetv2-s2"):

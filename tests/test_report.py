@@ -95,6 +95,10 @@ def test_the_speed_ratio_times_the_default_at_its_own_input(tmp_path: Path, monk
     )
     monkeypatch.setattr(rep, "_default_architecture", lambda: ("espnetv2-s2", 384, 288))
     assert "onnxruntime fp32 | <= 1.00 | not measured |" in report(tmp_path)
+    # the shipped file itself, where the run timed it, over its architecture's random weights
+    entries.append(entry("config/models/default.onnx", 352, 264, 45.0))
+    (tmp_path / "bench_models.json").write_text(json.dumps({"entries": entries}))
+    assert "onnxruntime fp32 | <= 1.00 | 0.90 | met |" in report(tmp_path)
 
 
 def test_report_command_prints_the_table(capsys) -> None:  # type: ignore[no-untyped-def]

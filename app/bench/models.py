@@ -25,7 +25,7 @@ from tqdm import tqdm
 from assist.export import export_onnx, quantize_int8
 from assist.models import create_model, model_names
 from assist.models.stats import count_macs
-from assist.runtime import ModelMeta, Segmenter
+from assist.runtime import ModelError, ModelMeta, Segmenter
 from devices.labels import load_label_set
 
 SIZES = ((320, 240), (448, 256), (640, 480))
@@ -122,14 +122,18 @@ def run_models(
     the best is used."""
     names = models or model_names()
     for n in names:
-        if n not in model_names():
-            raise ValueError(f"unknown model '{n}'; valid names: {', '.join(model_names())}")
+        if n not in model_names() and not n.endswith(".onnx"):
+            raise ValueError(
+                f"unknown model '{n}'; valid names: {', '.join(model_names())}, or an .onnx file"
+            )
     torch.set_num_threads(threads)
     peak = gemm_peak(threads)
     data: dict[tuple[int, int], list[np.ndarray]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         cases = [
-            prepare_model(name, sizes, backends, threads, Path(tmp), data)
+            prepare_file(Path(name), threads)
+            if name.endswith(".onnx")
+            else prepare_model(name, sizes, backends, threads, Path(tmp), data)
             for name in tqdm(names, desc="prepare", unit="model", disable=not progress)
         ]
         samples: list[dict[tuple[str, int, int], list[float]]] = [
@@ -181,6 +185,26 @@ class Prepared:
                 )
             )
         return out
+
+
+def prepare_file(path: Path, threads: int) -> Prepared:
+    """A shipped ONNX file as it is, at its own input size, in onnxruntime fp32: its trained
+    values decide how the export's graph passes rewrote it (`assist.export.fast_prelus`), which
+    a randomly initialised model of the same architecture does not show."""
+    try:
+        seg = Segmenter(path, threads=threads)
+    except ModelError as exc:
+        raise ValueError(str(exc)) from None
+    meta = seg.meta
+    w, h = meta.width, meta.height
+    arch = create_model(meta.model, len(meta.label_set.classes)).eval()
+    x = np.random.default_rng(0).standard_normal((1, 3, h, w)).astype(np.float32)
+    return Prepared(
+        str(path),
+        {("ort-fp32", w, h): partial(seg.logits, x)},
+        {(w, h): 2.0 * count_macs(arch, w, h) / 1e9},
+        {},
+    )
 
 
 def prepare_model(

@@ -104,15 +104,20 @@ def _default_architecture() -> tuple[str, int, int] | None:
 
 
 def _speed_ratio(d: dict[str, Any]) -> float | None:
-    """ms of the default model's architecture at its own input size (to which a 320x240 frame
-    is resized) over erfpsp-seq's at 320x240, onnxruntime fp32, in the same `assist bench` run."""
+    """ms of the shipped default file (timed as it is, `--models config/models/default.onnx`)
+    over erfpsp-seq's at 320x240, onnxruntime fp32, in the same `assist bench` run; for a run
+    without the file, its architecture's at the default's input size (to which a 320x240 frame
+    is resized)."""
     ms = {
         (e["model"], e["width"], e["height"]): e["ms_median"]
         for e in d.get("entries", [])
         if e["backend"] == "ort-fp32"
     }
-    default = _default_architecture()
     seq = ms.get(("erfpsp-seq", 320, 240))
+    own = [v for (m, _, _), v in ms.items() if m.endswith("models/default.onnx")]
+    if own and seq is not None:
+        return float(own[0] / seq)
+    default = _default_architecture()
     if default is None or default not in ms or seq is None:
         return None
     return float(ms[default] / seq)

@@ -108,6 +108,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     from assist.export import export_onnx, load_checkpoint, parity, quantize_int8
     from assist.runtime import Segmenter
 
+    if Path(args.checkpoint).suffix == ".onnx":
+        return _reexport(args)
     ckpt = load_checkpoint(args.checkpoint)
     meta = ckpt.meta
     if args.size:
@@ -153,6 +155,43 @@ def cmd_export(args: argparse.Namespace) -> int:
             f"wrote {q}: static int8 (QDQ, per-channel weights), calibrated on {len(batches)} images"
         )
     return 0 if ok else 1
+
+
+def _reexport(args: argparse.Namespace) -> int:
+    """An earlier export rewritten by the export's graph passes (`fast_prelus`), checked against
+    the original in onnxruntime; the file itself is replaced only once the check passes."""
+    import numpy as np
+    import onnx
+
+    from assist.export import fast_prelus, parity
+    from assist.runtime import Segmenter
+
+    if args.size or args.int8:
+        raise ConfigError(f"{args.checkpoint}: --size and --int8 need a checkpoint (.pt)")
+    src, out = Path(args.checkpoint), Path(args.out)
+    old = Segmenter(src)
+    proto = onnx.load(str(src))
+    counts = fast_prelus(proto)
+    onnx.checker.check_model(proto)
+    tmp = out.with_name(out.name + ".tmp")
+    onnx.save(proto, str(tmp))
+    meta = old.meta
+    x = np.random.default_rng(0).standard_normal((1, 3, meta.height, meta.width)).astype(np.float32)
+    check = parity(old.logits(x), Segmenter(tmp).logits(x))
+    if not check.ok:
+        tmp.unlink()
+        print(
+            f"{src}: the rewritten graph is not the same function (max |diff| {check.max_diff:.2e}); nothing written"
+        )
+        return 1
+    os.replace(tmp, out)
+    done = ", ".join(f"{n} {op}" for op, n in counts.items() if n)
+    print(
+        f"wrote {out}: {meta.model}, {meta.width}x{meta.height}; PRelu rewritten: {done or 'none'}; "
+        f"onnxruntime vs {src}: max |diff| {check.max_diff:.2e}, classes agree on "
+        f"{100 * check.agree:.2f} % of pixels (ok)"
+    )
+    return 0
 
 
 def cmd_segment(args: argparse.Namespace) -> int:
@@ -253,9 +292,14 @@ def register_models(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def register_export(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
-        "export", help="export a checkpoint to ONNX with the assist metadata, checked against torch"
+        "export",
+        help="export a checkpoint to ONNX with the assist metadata, checked against torch; or "
+        "rewrite an earlier export with today's graph passes, checked against it",
     )
-    p.add_argument("checkpoint", help="checkpoint written by assist train (.pt)")
+    p.add_argument(
+        "checkpoint",
+        help="checkpoint written by assist train (.pt), or an assist ONNX export to rewrite",
+    )
     p.add_argument("--out", required=True, help="ONNX file to write")
     p.add_argument("--size", type=size_arg, help="input size WIDTHxHEIGHT [the checkpoint's]")
     p.add_argument(

@@ -299,7 +299,7 @@ class SkipMerge(nn.Module):
 def share_slopes(model: nn.Module) -> nn.Module:
     """`model` with each per-channel PReLU replaced by a PReLU of one slope, started at the
     mean of the channels' slopes (in place; returns `model`). The published network learns a
-    slope per channel; one per layer exports as LeakyRelu (`assist.export.leaky_prelus`),
+    slope per channel; one per layer exports as LeakyRelu (`assist.export.fast_prelus`),
     which onnxruntime fuses into the convolution before it, where a per-channel PRelu runs as a
     pass of its own between memory-layout reorders (`docs/training.md` has the timings)."""
     for parent in list(model.modules()):

@@ -63,22 +63,38 @@ def _load(path: Path) -> Any:
 
 
 def _prelus_back(proto: Any) -> None:
-    """Undo, in place, what `assist.export.leaky_prelus` did at export: each LeakyRelu becomes
-    the one-slope PRelu it was traced as (no model here uses LeakyReLU itself), its slope an
-    initializer of the shape torch's exporter gives it, so the graph matches the reference."""
+    """Undo, in place, what `assist.export.fast_prelus` did at export (the nodes it named with
+    `PRELU_TAG`): each LeakyRelu, or Mul and Max / Min, becomes again the PRelu torch traces,
+    a LeakyRelu's slope an initializer of the shape torch's exporter gives a single slope, so
+    the graph matches the reference export."""
     from onnx import helper, numpy_helper
 
+    from assist.export import PRELU_TAG
+
+    nodes = []
+    pending: dict[str, str] = {}  # PRelu name -> its slope, from the Mul before its Max / Min
     for k, node in enumerate(proto.graph.node):
-        if node.op_type != "LeakyRelu":
+        if not node.name.endswith(PRELU_TAG) and not node.name.endswith(PRELU_TAG + "_ax"):
+            nodes.append(node)
             continue
-        alpha = next((a.f for a in node.attribute if a.name == "alpha"), 0.01)
-        slope = numpy_helper.from_array(
-            np.full((1, 1, 1), alpha, np.float32), f"assist::leaky_slope_{k}"
+        name = node.name.rsplit(PRELU_TAG, 1)[0]
+        if node.op_type == "Mul":  # the a x of a Max / Min: its slope is the PRelu's
+            pending[name] = node.input[1]
+            continue
+        if node.op_type == "LeakyRelu":
+            alpha = next((a.f for a in node.attribute if a.name == "alpha"), 0.01)
+            slope = numpy_helper.from_array(
+                np.full((1, 1, 1), alpha, np.float32), f"assist::prelu_slope_{k}"
+            )
+            proto.graph.initializer.append(slope)
+            slope_name = slope.name
+        else:
+            slope_name = pending.pop(name)
+        nodes.append(
+            helper.make_node("PRelu", [node.input[0], slope_name], list(node.output), name)
         )
-        proto.graph.initializer.append(slope)
-        node.CopyFrom(
-            helper.make_node("PRelu", [node.input[0], slope.name], list(node.output), node.name)
-        )
+    del proto.graph.node[:]
+    proto.graph.node.extend(nodes)
 
 
 def _meta(proto: Any, path: Path) -> ModelMeta:
