@@ -308,7 +308,7 @@ COMMANDS = {
     "eval_heldout.json": "assist eval --model config/models/*.onnx --data walks:DIR... (seed 901, every camera) --json docs/results/eval_heldout.json",
     "bench_feedback_model.json": "assist bench --suite feedback --masks model --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback_model.json",
     "bench_feedback.json": "assist bench --suite feedback --seeds 8 13 --frames 300 --json docs/results/bench_feedback.json",
-    "bench_models.json": "assist bench --models erfpsp-seq espnetv2-s2 --sizes 320x240 352x264 --backends ort-fp32 --threads 2 --json docs/results/bench_models.json",
+    "bench_models.json": "assist bench --models erfpsp-seq espnetv2-s2 config/models/default.onnx config/models/espnetv2-s2-352.onnx --sizes 320x240 352x264 --backends ort-fp32 --threads 2 --json docs/results/bench_models.json",
     "stereo.json": "assist bench --suite stereo --json docs/results/stereo.json",
     "feedback_stereo.json": "assist bench --suite feedback --depth stereo --seeds 8 13 14 15 25 --frames 300 --json docs/results/feedback_stereo.json",
     "live_stereo.json": "assist bench --suite live --depth stereo --reps 5 --json docs/results/live_stereo.json",
