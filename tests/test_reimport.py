@@ -124,12 +124,10 @@ def test_another_model_or_graph_is_refused(tmp_path: Path) -> None:
         load_onnx_weights(create_model("erfpsp-seq", 15), tmp_path / "no.onnx", LABELS, "x")
 
 
-def test_a_recipe_continues_from_an_onnx_export(tmp_path: Path) -> None:
-    camvid = write_camvid(tmp_path / "camvid", n=4)
-    name = "espnetv2-s1"
-    start = export(trained_like(name), name, tmp_path / "start.onnx")
-    cfg = {
-        "model": name,
+def tiny_recipe(model: str, camvid: Path, start: Path, epochs: int = 1) -> dict[str, object]:
+    """A recipe of a few 64x48 CamVid-like images, starting from the export `start`."""
+    return {
+        "model": model,
         "width": W,
         "height": H,
         "batch_size": 2,
@@ -139,8 +137,15 @@ def test_a_recipe_continues_from_an_onnx_export(tmp_path: Path) -> None:
         "train": [{"kind": "camvid", "root": str(camvid)}],
         "val": [{"kind": "camvid", "root": str(camvid)}],
         "loss": {"kind": "ce"},
-        "stages": [{"name": "full", "epochs": 1}],
+        "stages": [{"name": "full", "epochs": epochs}],
     }
+
+
+def test_a_recipe_continues_from_an_onnx_export(tmp_path: Path) -> None:
+    camvid = write_camvid(tmp_path / "camvid", n=4)
+    name = "espnetv2-s1"
+    start = export(trained_like(name), name, tmp_path / "start.onnx")
+    cfg = tiny_recipe(name, camvid, start)
     recipe = tmp_path / "r.yaml"
     recipe.write_text(yaml.safe_dump(cfg))
     last = train(load_config(recipe), tmp_path / "run", progress=False)
@@ -173,22 +178,9 @@ def test_a_recipe_continues_from_an_onnx_export(tmp_path: Path) -> None:
 
 def test_tied_slopes_train_into_the_one_slope_variant(tmp_path: Path) -> None:
     camvid = write_camvid(tmp_path / "camvid", n=4)
-    cfg = {
-        "model": "espnetv2-s2",
-        "width": W,
-        "height": H,
-        "batch_size": 2,
-        "samples_per_epoch": 4,
-        "workers": 0,
-        "init": {
-            "weights": str(export(trained_like("espnetv2-s2"), "espnetv2-s2", tmp_path / "s.onnx"))
-        },
-        "tie_slopes": {"epochs": 1, "variant": "espnetv2-s2-ls"},
-        "train": [{"kind": "camvid", "root": str(camvid)}],
-        "val": [{"kind": "camvid", "root": str(camvid)}],
-        "loss": {"kind": "ce"},
-        "stages": [{"name": "full", "epochs": 2}],
-    }
+    start = export(trained_like("espnetv2-s2"), "espnetv2-s2", tmp_path / "s.onnx")
+    cfg = tiny_recipe("espnetv2-s2", camvid, start, epochs=2)
+    cfg["tie_slopes"] = {"epochs": 1, "variant": "espnetv2-s2-ls"}
     recipe = tmp_path / "r.yaml"
     recipe.write_text(yaml.safe_dump(cfg))
     train(load_config(recipe), tmp_path / "run", progress=False)
