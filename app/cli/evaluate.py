@@ -220,7 +220,11 @@ def register_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         default="models",
         help="what to measure [models]",
     )
-    p.add_argument("--models", nargs="+", help="models suite: which models [all]")
+    p.add_argument(
+        "--models",
+        nargs="+",
+        help="models suite: which models, or .onnx files timed as they are at their own size [all]",
+    )
     p.add_argument(
         "--sizes", nargs="+", type=size_arg, help="models suite: sizes [320x240 448x256 640x480]"
     )
