@@ -151,7 +151,7 @@ def fast_prelus(proto: Any) -> dict[str, int]:
     """Rewrite, in place, the PRelu nodes of the ONNX graph `proto` as exactly equal operations
     that onnxruntime runs faster; returns how many became each. onnxruntime runs a per-channel
     PRelu as a broadcast pass of its own, between reorders out of and back into its blocked
-    memory layout; a PRelu took 31 % of the default model's time at 320x240 (docs/training.md).
+    memory layout (docs/training.md has the profile and the timings).
     - a single slope a: LeakyRelu(alpha=a), which onnxruntime fuses into the convolution before
       it (a model with one slope per layer, `assist.models.espnetv2.share_slopes`);
     - every slope at most 1: Max(x, a x), which is PRelu there (a x <= x where x > 0 and a x

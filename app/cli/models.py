@@ -294,7 +294,7 @@ def register_export(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p = sub.add_parser(
         "export",
         help="export a checkpoint to ONNX with the assist metadata, checked against torch; or "
-        "rewrite an earlier export with today's graph passes, checked against it",
+        "rewrite an earlier export with the current graph passes, checked against it",
     )
     p.add_argument(
         "checkpoint",
