@@ -2,9 +2,9 @@
 # espnetv2-s2-352.md): the default (config/models/default.onnx, made by espnetv2-s2-shadows.yaml)
 # continued from its exported weights (init: an .onnx, read back into torch, so no earlier run
 # is needed) at 352x264 instead of 320x240, for six epochs from a learning rate of 2e-4. It
-# finds more curbs and scores higher on CamVid than the default, but at 352x264 it takes about
-# 1.05x erfpsp-seq's time at 320x240, past the live budget (its card). Everything else is the
-# shadows recipe's.
+# finds more curbs and scores higher on CamVid than the default, but at 352x264 it takes
+# 0.79-1.02x erfpsp-seq's time at 320x240, at the edge of the live budget, and its masks give
+# more false warnings (its card). Everything else is the shadows recipe's.
 # With ../shared present, from a fresh clone:
 #   assist synth --camera zedmini --seed 903 --frames 60 --size 320x240 --out assist-data/val/zedmini-seed903
 #   assist synth --camera glasses --seed 904 --frames 60 --size 320x240 --out assist-data/val/glasses-seed904
