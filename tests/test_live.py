@@ -120,6 +120,29 @@ def test_a_clean_run_guides_and_never_says_lost(tmp_path: Path) -> None:
     )
 
 
+def test_the_camera_opens_after_the_walks_phrases_are_ready(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # a camera streams from open(): opened before the speech was made, its first frames would
+    # have waited that long, and the walker would hear them late
+    import app.live.loop as loop_module
+    from tests.fakes import live as fakes
+
+    order: list[str] = []
+    monkeypatch.setattr(loop_module, "speech", lambda text, *a: order.append("speech"))
+    real_open = fakes.LiveFake.open
+
+    def opened(self: Any) -> None:
+        order.append("open")
+        real_open(self)
+
+    monkeypatch.setattr(fakes.LiveFake, "open", opened)
+    run_with_faults(tmp_path, seconds=0.5)
+    assert "speech" in order and order.index("open") > max(
+        k for k, what in enumerate(order) if what == "speech"
+    )
+
+
 def test_glass_to_cue_counts_the_backends_stereo_matching(tmp_path: Path) -> None:
     # the image existed before the backend matched the pair: every frame's feedback, and so
     # its cues (stamped the same way), is that much later after the glass
