@@ -23,8 +23,8 @@ import os
 import tempfile
 import threading
 import wave
+from collections import OrderedDict
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -90,8 +90,13 @@ _ENGINE: list[object] = []
 _ENGINE_LOCK = threading.Lock()
 
 
-@lru_cache(maxsize=256)
-def _speech_cached(text: str, rate_wpm: int, voice: str) -> np.ndarray:
+#: Phrases kept synthesised, the least recently spoken dropped first.
+SPEECH_CACHE_SIZE = 256
+_SPEECH: OrderedDict[tuple[str, int, str], np.ndarray] = OrderedDict()
+_SPEECH_LOCK = threading.Lock()
+
+
+def _synthesise(text: str, rate_wpm: int, voice: str) -> np.ndarray:
     from devices.native import ESPEAK_NG, ensure
 
     source = ensure(ESPEAK_NG)  # the system's libespeak-ng, else the espeakng-loader wheel's
@@ -129,8 +134,26 @@ def _speech_cached(text: str, rate_wpm: int, voice: str) -> np.ndarray:
 
 
 def speech(text: str, rate_wpm: float, voice: str) -> np.ndarray:
-    """Mono float32 speech at RATE (cached per text)."""
-    return _speech_cached(text, round(rate_wpm), voice)
+    """Mono float32 speech at RATE, cached per phrase, rate and voice (a failed synthesis is
+    not cached: it raises SpeechUnavailable each time)."""
+    key = (text, round(rate_wpm), voice)
+    with _SPEECH_LOCK:
+        mono = _SPEECH.get(key)
+        if mono is not None:
+            _SPEECH.move_to_end(key)
+            return mono
+    mono = _synthesise(*key)
+    with _SPEECH_LOCK:
+        _SPEECH[key] = mono
+        while len(_SPEECH) > SPEECH_CACHE_SIZE:
+            _SPEECH.popitem(last=False)
+    return mono
+
+
+def speech_ready(text: str, rate_wpm: float, voice: str) -> bool:
+    """Whether `speech` has this phrase synthesised already (it then returns at once)."""
+    with _SPEECH_LOCK:
+        return (text, round(rate_wpm), voice) in _SPEECH
 
 
 class Sounds:

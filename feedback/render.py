@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from feedback.audio import Sounds, earcon, tone
+from feedback.audio import Sounds, earcon, speech_ready, tone
 from feedback.haptics import Sink, pulses_for
 from feedback.planner import Scene
 from feedback.profile import FeedbackProfile
@@ -109,20 +109,36 @@ class SpeechThread:
     """Synthesises speech off the caller's thread, then mixes it (for the live loop).
 
     The live loop synthesises the fixed phrases (stop, lost, directions) before a walk, so most
-    cues find their speech cached. When a newer cue is already waiting, the speech of a cue
-    that has sounded otherwise (its earcon or pulse) is skipped: stale speech is worse than none.
+    cues find their speech cached: such a cue, with no other speech queued or being made, is
+    mixed at once on the caller's thread, without waiting for this thread to wake. When a newer
+    cue is already waiting, the speech of a cue that has sounded otherwise (its earcon or
+    pulse) is skipped: stale speech is worse than none.
     """
 
     def __init__(self, renderer: CueRenderer) -> None:
         self.r = renderer
         self._q: queue.Queue[tuple[Cue, float, bool] | None] = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="speech", daemon=True)
+        self._lock = threading.Lock()
+        self._pending = 0  # cues handed to the thread and not yet spoken or skipped
         self.errors: list[str] = []
         renderer.speak = self.submit
         self._thread.start()
 
     def submit(self, c: Cue, t_s: float, first: bool = False) -> None:
+        p = self.r.p
+        with self._lock:
+            if self._pending == 0 and speech_ready(c.text, p.speech_rate_wpm, p.voice):
+                self._speak(c, t_s, first)  # nothing before it: in order, and no hand-off
+                return
+            self._pending += 1
         self._q.put((c, t_s, first))
+
+    def _speak(self, c: Cue, t_s: float, first: bool) -> None:
+        try:
+            self.r.speak_now(c, t_s, first)
+        except Exception as exc:  # never let speech take the loop down
+            self.errors.append(f"speech: {exc}")
 
     def _run(self) -> None:
         while True:
@@ -130,12 +146,11 @@ class SpeechThread:
             if item is None:
                 return
             c, t_s, first = item
-            if not self._q.empty() and not first:
-                continue  # a newer cue is waiting and this one already sounded: skip, not late
-            try:
-                self.r.speak_now(c, t_s, first)
-            except Exception as exc:  # never let speech take the loop down
-                self.errors.append(f"speech: {exc}")
+            # a newer cue is waiting and this one already sounded: skip it, not late
+            if self._q.empty() or first:
+                self._speak(c, t_s, first)
+            with self._lock:
+                self._pending -= 1
 
     def close(self, timeout_s: float = 2.0) -> None:
         self._q.put(None)

@@ -127,6 +127,46 @@ def test_speech_thread_reports_each_cue_once_when_its_first_sound_is_out(tmp_pat
     assert not speech.errors and not wav.notices
 
 
+def test_cached_speech_is_mixed_at_once_and_never_overtakes_queued_speech(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+
+    import feedback.audio as audio
+
+    p = load_feedback_profile("beginner")
+    rate, voice = round(p.speech_rate_wpm), p.voice
+    monkeypatch.setattr(audio, "_SPEECH", audio.OrderedDict())
+    audio._SPEECH[("straight ahead", rate, voice)] = tone(300.0, 0.2)
+    release = threading.Event()
+    made: list[str] = []
+
+    def slow(text: str, rate_wpm: int, voice: str) -> np.ndarray:  # a phrase not made yet
+        release.wait(3.0)
+        made.append(text)
+        return tone(400.0, 0.2)
+
+    monkeypatch.setattr(audio, "_synthesise", slow)
+    wav = WavStream(str(tmp_path / "s.wav"))
+    out: list[Cue] = []
+    r = CueRenderer(p, wav, on_output=out.append)
+    speech = SpeechThread(r)
+    ahead = Cue(0.0, 0, "direction", 0.0, 6.0, "straight ahead", 1)
+    r.cue(ahead, 0.0)
+    assert out == [ahead]  # cached: out before r.cue returned, no hand-off to the thread
+    left = Cue(0.5, 5, "direction", -30.0, 6.0, "at 11 o'clock", 2)
+    again = Cue(0.9, 9, "direction", 0.0, 6.0, "straight ahead", 3)
+    r.cue(left, 0.5)  # to be synthesised: on the thread
+    r.cue(again, 0.9)  # cached, but speech is still being made before it: it waits its turn
+    assert out == [ahead]
+    release.set()
+    assert _wait(lambda: len(out) == 3)
+    assert out == [ahead, left, again] and made == ["at 11 o'clock"]
+    speech.close()
+    wav.close()
+    assert not speech.errors
+
+
 def test_profile_try_play_plays_the_mix_or_says_why_not(tmp_path: Path) -> None:
     from app.profile_try import play_wav
     from feedback.audio import write_wav
