@@ -143,6 +143,22 @@ def test_the_camera_opens_after_the_walks_phrases_are_ready(
     )
 
 
+def test_a_missing_speech_engine_before_the_walk_is_logged_in_events(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import app.live.loop as loop_module
+    from feedback.audio import SpeechUnavailable
+
+    def mute(text: str, *a: Any) -> None:
+        raise SpeechUnavailable("no speech engine here")
+
+    monkeypatch.setattr(loop_module, "speech", mute)
+    summary, _, _ = run_with_faults(tmp_path, seconds=0.5)
+    assert "no speech engine here" in summary["notices"]
+    events = (tmp_path / "run" / "events.jsonl").read_text()
+    assert "no speech engine here" in events
+
+
 def test_glass_to_cue_counts_the_backends_stereo_matching(tmp_path: Path) -> None:
     # the image existed before the backend matched the pair: every frame's feedback, and so
     # its cues (stamped the same way), is that much later after the glass

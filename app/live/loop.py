@@ -190,13 +190,13 @@ class LiveLoop:
         self.segment.segmenter = segmenter = self.segment.open_segmenter()
         warm_up(segmenter)  # the first frames are not the slow ones
         warm_up_planner()  # nor is the planner's first call (numpy's own imports on first use)
+        report.open_events((o.out / "events.jsonl").open("w"))  # before any notice is said
         self._say_fixed_phrases()
         # opened last, just before capture starts: a camera streams from open(), and frames
         # waiting while the walk was prepared would reach the walker late
         cam = self.capture.open_camera()
         cam.open()
         self.capture.camera = cam
-        report.open_events((o.out / "events.jsonl").open("w"))
         report.t_start = self.clock.now()
         cpu0 = time.process_time()
         if o.repeat_input is not None:
