@@ -131,12 +131,13 @@ def test_cached_speech_is_mixed_at_once_and_never_overtakes_queued_speech(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import threading
+    from collections import OrderedDict
 
     import feedback.audio as audio
 
     p = load_feedback_profile("beginner")
     rate, voice = round(p.speech_rate_wpm), p.voice
-    monkeypatch.setattr(audio, "_SPEECH", audio.OrderedDict())
+    monkeypatch.setattr(audio, "_SPEECH", OrderedDict())
     audio._SPEECH[("straight ahead", rate, voice)] = tone(300.0, 0.2)
     release = threading.Event()
     made: list[str] = []
