@@ -99,6 +99,9 @@ class Camera(ABC):
 
     #: Name in the registry.
     name: ClassVar[str] = ""
+    #: Whether read() computes depth on the CPU with OpenCV (stereo matching): its large
+    #: OpenCV calls then come right after each wait for a frame.
+    cpu_stereo: ClassVar[bool] = False
 
     @abstractmethod
     def open(self) -> None: ...

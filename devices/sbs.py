@@ -84,6 +84,7 @@ class SideBySideCamera(Camera):
     """A side-by-side stereo camera or video with an OpenCV stereo calibration (`stereo-uvc`)."""
 
     name = "stereo-uvc"
+    cpu_stereo = True
     default_profile = "zedmini"
 
     def __init__(

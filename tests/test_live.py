@@ -26,6 +26,7 @@ import pytest
 
 from app.cli import SAMPLE_WALK, main
 from app.live import Clock, DropQueue, LiveConfig, LiveLoop, RunOptions, SimClock
+from app.live.cpus import WORKER_NAME, cannot_pin
 from app.live.guidance import Stamps
 from devices.walk import Walk
 from feedback.profile import load_feedback_profile
@@ -44,6 +45,8 @@ def run_with_faults(
     repeat_input: Any = None,
     config: LiveConfig | None = None,
     clock: SimClock | None = None,
+    camera: type[LiveFake] = LiveFake,
+    pin_threads: bool = True,
     **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     clock = clock or SimClock()
@@ -63,8 +66,9 @@ def run_with_faults(
         repeat_input=repeat_input,
         config=config or LiveConfig(),
         clock=clock,
+        pin_threads=pin_threads,
     )
-    loop = LiveLoop(lambda: LiveFake(shared), lambda: TruthSegmenter(shared), opts)
+    loop = LiveLoop(lambda: camera(shared), lambda: TruthSegmenter(shared), opts)
     shared["t0"] = clock.now()
     res = run_until(loop, clock, seconds + 15.0)
     assert clock.stalls == 0  # no thread of the loop blocked outside its clock
@@ -167,6 +171,53 @@ def test_glass_to_cue_counts_the_backends_stereo_matching(tmp_path: Path) -> Non
     f0, f1 = (s["stages_ms"]["glass_to_feedback"]["p50"] for s in (plain, stereo))
     assert f1 - f0 == pytest.approx(40.0, abs=5.0), (f0, f1)
     assert stereo["cues"] and stereo["glass_to_cue_ms"]["p50"] >= 40.0
+
+
+class AffinityFake(LiveFake):
+    """Notes the cores the thread reading it may run on."""
+
+    def read(self) -> Any:
+        self.s["read_cpus"] = os.sched_getaffinity(0)
+        return super().read()
+
+
+class StereoFake(AffinityFake):
+    """As a stereo backend matched on the CPU says of itself."""
+
+    cpu_stereo = True
+
+
+def thread_events(run: Path) -> list[str]:
+    events = [json.loads(line) for line in (run / "events.jsonl").read_text().splitlines()]
+    return [e["message"] for e in events if e["source"] == "threads"]
+
+
+@pytest.mark.skipif(cannot_pin() is not None, reason=str(cannot_pin()))
+def test_a_cpu_stereo_camera_is_read_on_one_core_with_opencvs_workers_on_the_others(
+    tmp_path: Path,
+) -> None:
+    allowed = os.sched_getaffinity(0)
+    _, _, shared = run_with_faults(tmp_path, seconds=0.5, camera=StereoFake)
+    assert shared["read_cpus"] == {min(allowed)}
+    (said,) = thread_events(tmp_path / "run")
+    assert said.startswith(f"capture thread on CPU {min(allowed)}, OpenCV's")
+    workers = [
+        int(t)
+        for t in os.listdir("/proc/self/task")
+        if Path(f"/proc/self/task/{t}/comm").read_text().strip() == WORKER_NAME
+    ]
+    assert workers and all(os.sched_getaffinity(t) == allowed for t in workers)  # released
+
+
+@pytest.mark.parametrize("camera, pin", [(StereoFake, False), (AffinityFake, True)])
+def test_other_cameras_and_no_pin_threads_leave_the_threads_to_the_os(
+    tmp_path: Path, camera: type[LiveFake], pin: bool
+) -> None:
+    if not hasattr(os, "sched_getaffinity"):
+        pytest.skip("no thread affinity on this system")
+    _, _, shared = run_with_faults(tmp_path, seconds=0.5, camera=camera, pin_threads=pin)
+    assert shared["read_cpus"] == os.sched_getaffinity(0)
+    assert thread_events(tmp_path / "run") == []
 
 
 def test_camera_disconnect_says_lost_then_back_after_reopening(tmp_path: Path) -> None:

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from app.bench.stereo import accuracy
+from app.live.cpus import cannot_pin
 from devices.camera import SDKS, CameraError, create_camera, pick_backend
 from devices.stereo import (
     ZED_RESOLUTIONS,
@@ -401,6 +402,15 @@ def test_cli_synth_stereo_run_and_record(
     assert recorded.meta.depth.stereo_fb_px_m == pytest.approx(352.2 * 448 / 672 * 0.063, rel=0.01)
     noise = recorded.frame(0).meta["depth_noise"]
     assert isinstance(noise, dict) and noise["disparity_px"] > 0
+    # in real time the capture thread and OpenCV's workers are pinned, unless told not to
+    for flag in ([], ["--no-pin-threads"]):
+        out = tmp_path / f"live{len(flag)}"
+        assert main(["run", "--camera", "zedmini", "--device", video, "--calibration", conf,
+                     "--no-video", "--out", str(out), "-q", *flag]) == 0  # fmt: skip
+        events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+        said = [e["message"] for e in events if e["source"] == "threads"]
+        assert len(said) == (0 if flag else 1), said
+        assert flag or cannot_pin() is not None or said[0].startswith("capture thread on CPU")
 
 
 def test_cli_calibrate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -135,6 +135,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         total_frames=total,
         progress=not args.quiet,
         repeat_input=sys.stdin if not fast and sys.stdin.isatty() else None,
+        pin_threads=not args.no_pin_threads,
     )
     if opts.repeat_input is not None:
         print("press Enter to hear the last cue again", file=sys.stderr)
@@ -225,6 +226,13 @@ def register_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     p.add_argument("--frames", type=count_arg, help="stop after this many frames")
     p.add_argument("--loop", action="store_true", help="replay: start again at the end")
     p.add_argument("--no-video", action="store_true", help="skip overlay.mp4")
+    p.add_argument(
+        "--no-pin-threads",
+        action="store_true",
+        help="leave every thread to the OS (by default, in real time with a stereo camera "
+        "matched on the CPU, the capture thread keeps one core and OpenCV's workers the others, "
+        "so the depth of each frame is not delayed)",
+    )
     p.add_argument(
         "--haptics",
         metavar="DEVICE",

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from app.live.context import Stage, StageContext
+from app.live.cpus import CpuPlan
 from app.live.queues import DropQueue, Job
 from devices.camera import Camera, EndOfStream
 from devices.frame import Frame, FrameError
@@ -59,12 +60,16 @@ class Capture(Stage):
         self.depth_out = depth_out  # to the depth-only check
         self.wake = wake  # the feedback thread's queue, woken for each new frame
         self.camera: Camera | None = None  # an open camera for the first generation to use
+        self.cpus: CpuPlan | None = None  # where this thread runs, in real time
 
     def run(self, gen: int) -> None:
         """Capture until the source ends, the run stops or this generation is abandoned."""
         cam, self.camera = self.camera, None
         retry = Backoff(self.config.backoff_s)
         t0_ns: int | None = None
+        if self.cpus is not None:
+            with contextlib.suppress(OSError):  # the core was taken from the process meanwhile
+                self.cpus.pin_capture()
         while not self.stop.is_set() and self.sup.current(self.STAGE, gen):
             if cam is None:
                 cam = self._open(gen, retry)

@@ -80,5 +80,8 @@ class RunOptions:
     # The pedestrian's "say that again" button: each line read from it (Enter on the terminal
     # `assist run` runs in) repeats the last cue at once.
     repeat_input: Any = None
+    # In real time with a camera that matches stereo on the CPU, keep the capture thread on one
+    # core and OpenCV's workers on the others (app/live/cpus.py); False: the OS places them.
+    pin_threads: bool = True
     config: LiveConfig = field(default_factory=LiveConfig)
     clock: Clock = field(default_factory=Clock)

@@ -21,6 +21,7 @@ from tqdm import tqdm
 from app.live.capture import Capture, close_quietly
 from app.live.config import RunOptions
 from app.live.context import StageContext
+from app.live.cpus import CpuPlan, pin_threads
 from app.live.guidance import Guidance, watch_tick
 from app.live.health import Channels
 from app.live.model import Segment, SegmenterLike, warm_up
@@ -195,7 +196,13 @@ class LiveLoop:
         # opened last, just before capture starts: a camera streams from open(), and frames
         # waiting while the walk was prepared would reach the walker late
         cam = self.capture.open_camera()
-        cam.open()
+        cpus = self._pin_threads(cam)
+        try:
+            cam.open()
+        except BaseException:
+            if cpus is not None:
+                cpus.release()
+            raise
         self.capture.camera = cam
         report.t_start = self.clock.now()
         cpu0 = time.process_time()
@@ -213,6 +220,8 @@ class LiveLoop:
             self.stop_event.set()
             self.clock.join(outputs, 10.0)
             self.sup.join(10.0)
+            if cpus is not None:
+                cpus.release()
         report.cpu_s["process"] = time.process_time() - cpu0
         summary = self._summary(self.clock.now() - report.t_start)
         try:
@@ -228,6 +237,18 @@ class LiveLoop:
 
     def stop(self) -> None:
         self.stop_event.set()
+
+    def _pin_threads(self, cam: Camera) -> CpuPlan | None:
+        """For a camera that matches stereo on the CPU, in real time: the capture thread's
+        core and OpenCV's workers' (`app.live.cpus`), said in events.jsonl; None when nothing
+        is pinned. Other cameras leave every thread to the operating system: pinning was
+        measured to help only the stereo backends (docs/live-loop.md)."""
+        if self.o.fast or not self.o.pin_threads or not cam.cpu_stereo:
+            return None
+        plan = pin_threads()
+        self.report.event("info", "threads", plan if isinstance(plan, str) else plan.describe())
+        self.capture.cpus = None if isinstance(plan, str) else plan
+        return self.capture.cpus
 
     def _say_fixed_phrases(self) -> None:
         """The phrases every walk needs, synthesised before it starts."""
