@@ -2,11 +2,11 @@
 
 OpenCV splits each large call (a stereo backend's rectification and matching, a resize) between
 the calling thread and its pool of worker threads, which sleep between calls. On the 2-core
-virtual machine assist is built on, a call made after its thread had idled for 20 ms or more
+virtual machine assist is developed on, a call made after its thread had idled for 20 ms or more
 (as the capture thread does between frames; 10 ms did no harm) took as long as on one thread:
 the worker did not run beside the caller. With the capture thread, which makes the frames'
 depth, pinned to one core and OpenCV's workers to the others, such calls take their
-back-to-back time again; docs/live-loop.md gives the figures. The live loop pins only for a
+back-to-back time again; docs/cameras.md gives the figures. The live loop pins only for a
 camera that matches stereo on the CPU (`Camera.cpu_stereo`), where it was measured to help.
 The model's own threads (onnxruntime) are left to the scheduler: pinning them as well gained
 nothing.

@@ -242,7 +242,7 @@ class LiveLoop:
         """For a camera that matches stereo on the CPU, in real time: the capture thread's
         core and OpenCV's workers' (`app.live.cpus`), said in events.jsonl; None when nothing
         is pinned. Other cameras leave every thread to the operating system: pinning was
-        measured to help only the stereo backends (docs/live-loop.md)."""
+        measured to help only the stereo backends (docs/cameras.md)."""
         if self.o.fast or not self.o.pin_threads or not cam.cpu_stereo:
             return None
         plan = pin_threads()
