@@ -47,6 +47,10 @@ def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, caps
         want = float(np.percentile(ratios, 95))
         assert res["glass_to_cue_over_model_p95"] == pytest.approx(want, abs=2e-3)
     assert list(res["targets"]) == ["glass-to-cue p95 <= 2 x model"]
+    # the cues that waited for the model are some of them, counted apart
+    after_model = rep["realtime"]["glass_to_cue_model_ms"]
+    assert res["model_path_cues_n"] == len(after_model) <= len(ratios)
+    assert all(v in rep["realtime"]["glass_to_cue_all_ms"] for v in after_model)
     text = capsys.readouterr().out
     assert "stereo in the backend" in text and "glass-to-cue" in text
 

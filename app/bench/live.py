@@ -34,7 +34,9 @@ before the first real-time pass and after each; the target is the issue's, glass
 within twice the model's time. Since this machine's speed drifts from minute to minute, each
 cue's glass-to-cue is divided by the mean of the model's times just before and just after its
 own pass, and the target is judged on the 95th percentile of those ratios (the pooled
-milliseconds are reported beside it). Each repetition also says how much of the CPU time the
+milliseconds are reported beside it). The same ratios are also given for the cues made from the
+model's scene alone: the others come from the depth-only check, which does not wait for the
+model, so these are the ones that set the 95th percentile. Each repetition also says how much of the CPU time the
 host of this virtual machine took meanwhile (`stats.StolenTime`).
 """
 
@@ -150,6 +152,8 @@ def pipeline(
         "model_ms_p50": s["stages_ms"]["model"]["p50"],
         "glass_to_cue_ms": s["glass_to_cue_ms"],
         "glass_to_cue_all_ms": [round(v, 2) for v in loop.report.glass_to_cue],
+        # the cues made from the model's scene (the others came from the depth-only check)
+        "glass_to_cue_model_ms": [round(v, 2) for v in loop.report.glass_to_cue_by_path["model"]],
         "glass_to_feedback_ms": s["stages_ms"]["glass_to_feedback"],
         "stages_ms": {k: v["p50"] for k, v in s["stages_ms"].items()},
         "cues": s["cues"],
@@ -375,6 +379,7 @@ def run_stereo(
     cues = [v for r in rows for v in r["realtime"]["glass_to_cue_all_ms"]]
     # each cue against the model's time around its own pass: the machine's drift divides out
     ratios = [v / r["model_ms"] for r in rows for v in r["realtime"]["glass_to_cue_all_ms"]]
+    after_model = [v / r["model_ms"] for r in rows for v in r["realtime"]["glass_to_cue_model_ms"]]
     feedback = [r["realtime"]["glass_to_feedback_ms"] for r in rows]
     res: dict[str, Any] = {
         "depth": "stereo (zedmini-uvc on a rendered side-by-side walk, in real time)",
@@ -391,6 +396,10 @@ def run_stereo(
         "glass_to_cue_p95_ms": round(pct(cues, 95), 2) if cues else None,
         "glass_to_cue_over_model_p50": round(pct(ratios, 50), 3) if ratios else None,
         "glass_to_cue_over_model_p95": round(pct(ratios, 95), 3) if ratios else None,
+        # the cues that waited for the model (the rest came from the depth-only check)
+        "model_path_cues_n": len(after_model),
+        "model_path_cues_over_model_p50": round(pct(after_model, 50), 3) if after_model else None,
+        "model_path_cues_over_model_p95": round(pct(after_model, 95), 3) if after_model else None,
         "glass_to_feedback_p50_ms": round(statistics.median(f["p50"] for f in feedback), 2),
         "glass_to_feedback_p95_ms": round(statistics.median(f["p95"] for f in feedback), 2),
         "dropped": sum(r["realtime"]["dropped"]["capture_queue"] for r in rows),
@@ -417,6 +426,7 @@ def report_stereo(res: dict[str, Any]) -> str:
         f"  over the model:      p50 {res['glass_to_cue_over_model_p50']}x, p95 "
         f"{res['glass_to_cue_over_model_p95']}x (target <= 2; each cue over the model's time "
         "around its pass)",
+        *_model_path_line(res),
         f"glass-to-feedback:     p50 {res['glass_to_feedback_p50_ms']:.1f} ms, p95 "
         f"{res['glass_to_feedback_p95_ms']:.1f} ms (every frame; median over the repetitions)",
         f"frames:                {res['frames_delivered']} delivered, {res['dropped']} dropped "
@@ -429,6 +439,17 @@ def report_stereo(res: dict[str, Any]) -> str:
         )
     lines += [f"  [{'met' if ok else 'MISSED'}] {name}" for name, ok in res["targets"].items()]
     return "\n".join(lines)
+
+
+def _model_path_line(res: dict[str, Any]) -> list[str]:
+    """The cues that waited for the model, over its time (runs before the split: none)."""
+    if res.get("model_path_cues_n") is None:
+        return []
+    n = res["model_path_cues_n"]
+    return [
+        f"  of which {n} after the model: p50 {res['model_path_cues_over_model_p50']}x, p95 "
+        f"{res['model_path_cues_over_model_p95']}x (the others from the depth-only check)"
+    ]
 
 
 def report(res: dict[str, Any]) -> str:

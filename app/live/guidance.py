@@ -106,6 +106,7 @@ class Guidance:
         self.caption, self.caption_until = "", -1.0
         self.stamps = Stamps(report.lock)  # frame index -> capture stamp (recent frames)
         self._tick_cues: set[int] = set()  # cues the watchdog made, with no frame of their own
+        self._depth_cues: set[int] = set()  # cues of the depth-only check, made before the model
 
     def session_now(self) -> float:
         """Session time now: wall time since the start, or (`--fast`) the walk's time."""
@@ -201,6 +202,7 @@ class Guidance:
         self.stamps.note(f.index, job.cap)
         for c in self.sched.update_hazards(job.t_s, f.index, hazards):
             counts["depth_cues"] += 1
+            self._depth_cues.add(id(c))
             self.render(c, self.session_now())
         self.report.stages.add("depth_check", self.clock.now() - job.cap)
 
@@ -273,7 +275,8 @@ class Guidance:
         now = self.clock.now()
         cap = self.stamps.get(cue.frame)
         if cap is not None and cue.kind != "lost" and id(cue) not in self._tick_cues:
-            self.report.glass_to_cue.append((now - cap) * 1000.0)
+            path = "depth_check" if id(cue) in self._depth_cues else "model"
+            self.report.cue_timed((now - cap) * 1000.0, path)
 
     def _cue_silent(self, cue: Cue, why: str) -> None:
         """A cue reached no output (`CueRenderer.on_silent`): logged and counted, not timed."""

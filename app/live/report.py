@@ -81,12 +81,22 @@ class Report:
         self.notices: list[str] = []
         self.stages = Stages()
         self.glass_to_cue: array[float] = array("d")
+        # the same, by the path that made the cue: the depth-only check, or the model's scene
+        self.glass_to_cue_by_path: dict[str, array[float]] = {
+            "depth_check": array("d"),
+            "model": array("d"),
+        }
         self.lost_delays: list[dict[str, Any]] = []
         self.cpu_s: dict[str, float] = {}  # CPU seconds per stage thread, and the process's
         self.failed_outputs: set[str] = set()  # output files an I/O error stopped
         self.audio_latency_ms: float | None = None  # the sound card's, when there was one
         self.lock = threading.Lock()
         self._events: IO[str] | None = None  # the events.jsonl file
+
+    def cue_timed(self, ms: float, path: str) -> None:
+        """A cue's glass-to-cue time; `path`: "depth_check" or "model", what made it."""
+        self.glass_to_cue.append(ms)
+        self.glass_to_cue_by_path[path].append(ms)
 
     def open_events(self, f: IO[str]) -> None:
         self._events = f
@@ -180,6 +190,9 @@ class Report:
             else "real time (captured when the camera delivers; full queues drop the oldest)",
             "stages_ms": {n: percentiles(v) for n, v in self.stages.ms.items()},
             "glass_to_cue_ms": percentiles(self.glass_to_cue),
+            "glass_to_cue_ms_by_path": {
+                k: percentiles(v) for k, v in self.glass_to_cue_by_path.items()
+            },
             "lost_cues": self.lost_delays,
             "undelivered_cues": c["undelivered_cues"],
             "cues": len(cues),
