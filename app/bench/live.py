@@ -36,8 +36,8 @@ cue's glass-to-cue is divided by the mean of the model's times just before and j
 own pass, and the target is judged on the 95th percentile of those ratios (the pooled
 milliseconds are reported beside it). The same ratios are also given for the cues made from the
 model's scene alone: the others come from the depth-only check, which does not wait for the
-model, so these are the ones that set the 95th percentile. Each repetition also says how much of the CPU time the
-host of this virtual machine took meanwhile (`stats.StolenTime`).
+model, so these are the ones that set the 95th percentile. Each repetition also says how much
+of the CPU time the host of this virtual machine took meanwhile (`stats.StolenTime`).
 """
 
 from __future__ import annotations

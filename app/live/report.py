@@ -81,7 +81,8 @@ class Report:
         self.notices: list[str] = []
         self.stages = Stages()
         self.glass_to_cue: array[float] = array("d")
-        # the same, by the path that made the cue: the depth-only check, or the model's scene
+        # the same, by the path that made the cue: the depth-only check, or "model" (the model's
+        # scene, and the few alerts and repeats, which are stamped with its last frame)
         self.glass_to_cue_by_path: dict[str, array[float]] = {
             "depth_check": array("d"),
             "model": array("d"),
@@ -94,7 +95,8 @@ class Report:
         self._events: IO[str] | None = None  # the events.jsonl file
 
     def cue_timed(self, ms: float, path: str) -> None:
-        """A cue's glass-to-cue time; `path`: "depth_check" or "model", what made it."""
+        """A cue's glass-to-cue time; `path`: "depth_check" or "model", what made it
+        (`glass_to_cue_by_path`)."""
         self.glass_to_cue.append(ms)
         self.glass_to_cue_by_path[path].append(ms)
 
