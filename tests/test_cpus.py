@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import threading
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -66,6 +67,23 @@ def test_nothing_is_pinned_on_one_core(monkeypatch: pytest.MonkeyPatch) -> None:
         "threads not pinned (one CPU)",
         "threads not pinned (no thread affinity on this system)",
     )
+
+
+def test_a_thread_that_cannot_be_named_pins_nothing_and_says_why(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    if cannot_pin() is not None:
+        pytest.skip(str(cannot_pin()))
+    write = Path.write_text
+
+    def refuse(self: Path, text: str, **kwargs: Any) -> int:
+        if str(self).endswith("/comm"):
+            raise PermissionError(13, "Permission denied", str(self))
+        return write(self, text, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", refuse)
+    said = pin_threads()
+    assert said == "threads not pinned ([Errno 13] Permission denied: '/proc/thread-self/comm')"
 
 
 def test_nothing_is_pinned_when_opencv_runs_on_one_thread(monkeypatch: pytest.MonkeyPatch) -> None:

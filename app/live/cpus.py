@@ -74,11 +74,17 @@ def _restart_opencv_workers() -> tuple[int, ...]:
 
     OpenCV ends its workers when its thread count changes and starts new ones at the next large
     call; those inherit the name of the thread that made that call, so they are the new threads
-    with that name, whatever else starts meanwhile."""
+    with that name, whatever else starts meanwhile. Raises OSError where the thread cannot be
+    named (the pool is then left as it was)."""
     found: list[int] = []
+    failed: list[OSError] = []
 
     def start() -> None:
-        Path("/proc/thread-self/comm").write_text(WORKER_NAME)
+        try:
+            Path("/proc/thread-self/comm").write_text(WORKER_NAME)
+        except OSError as exc:
+            failed.append(exc)
+            return
         before = _threads()
         n = cv2.getNumThreads()
         cv2.setNumThreads(1)
@@ -89,6 +95,8 @@ def _restart_opencv_workers() -> tuple[int, ...]:
     t = threading.Thread(target=start, name="assist-cpus")
     t.start()
     t.join()
+    if failed:
+        raise failed[0]
     return tuple(found)
 
 
