@@ -442,10 +442,10 @@ def report_stereo(res: dict[str, Any]) -> str:
 
 
 def _model_path_line(res: dict[str, Any]) -> list[str]:
-    """The cues that waited for the model, over its time (runs before the split: none)."""
-    if res.get("model_path_cues_n") is None:
-        return []
+    """The cues that waited for the model, over its time (none: no line)."""
     n = res["model_path_cues_n"]
+    if not n:
+        return []
     return [
         f"  of which {n} after the model: p50 {res['model_path_cues_over_model_p50']}x, p95 "
         f"{res['model_path_cues_over_model_p95']}x (the others from the depth-only check)"

@@ -80,9 +80,9 @@ class Report:
         self.counts: collections.Counter[str] = collections.Counter()
         self.notices: list[str] = []
         self.stages = Stages()
-        self.glass_to_cue: array[float] = array("d")
-        # the same, by the path that made the cue: the depth-only check, or "model" (the model's
-        # scene, and the few alerts and repeats, which are stamped with its last frame)
+        # glass-to-cue (ms) of each timed cue, by the path that made it: the depth-only check,
+        # or "model" (the model's scene, and the few alerts and repeats, which are stamped with
+        # its last frame)
         self.glass_to_cue_by_path: dict[str, array[float]] = {
             "depth_check": array("d"),
             "model": array("d"),
@@ -95,10 +95,16 @@ class Report:
         self._events: IO[str] | None = None  # the events.jsonl file
 
     def cue_timed(self, ms: float, path: str) -> None:
-        """A cue's glass-to-cue time; `path`: "depth_check" or "model", what made it
-        (`glass_to_cue_by_path`)."""
-        self.glass_to_cue.append(ms)
+        """A cue's glass-to-cue time; `path`: "depth_check" or "model", what made it."""
         self.glass_to_cue_by_path[path].append(ms)
+
+    @property
+    def glass_to_cue(self) -> array[float]:
+        """Every timed cue's glass-to-cue (ms), whichever path made it."""
+        every: array[float] = array("d")
+        for ms in self.glass_to_cue_by_path.values():
+            every.extend(ms)
+        return every
 
     def open_events(self, f: IO[str]) -> None:
         self._events = f
