@@ -58,6 +58,12 @@ class LossConfig:
     gamma: float = spec(default=2.0, range=(0.0, 10.0))
     # Optional per-class weights (one per class of the label set).
     class_weights: list[float] | None = spec(default=None, range=(0.0, 1000.0))
+    # Weight of a soft Dice term (`dice_loss`) beside the focal or cross-entropy loss, on
+    # `dice_classes`: a thin class (the curb) is a sliver of the pixels, so a per-pixel loss
+    # says little about its overlap, which Dice scores directly. 0: none.
+    dice_weight: float = spec(default=0.0, range=(0.0, 100.0))
+    # The classes the Dice term is taken over, by name (each scored apart, then averaged).
+    dice_classes: list[str] = spec(default=[])
 
 
 @dataclass(kw_only=True)
@@ -212,6 +218,24 @@ def focal_loss(
     return F.nll_loss(
         (1.0 - logp.exp()) ** gamma * logp, target, weight=weight, ignore_index=ignore
     )
+
+
+def dice_loss(
+    logits: torch.Tensor, target: torch.Tensor, ids: list[int], ignore: int
+) -> torch.Tensor:
+    """Mean over `ids` of 1 - soft Dice (2 sum(p g) / (sum(p) + sum(g))) of the softmax
+    probability p of each class against its ground-truth mask g, over the batch's labelled
+    pixels; 0 when prediction and labels agree exactly, 1 when they share nothing. A class
+    absent from the batch and not predicted scores 0 (the +1 in both sums), one absent but
+    predicted still costs its false positives."""
+    prob = F.softmax(logits, dim=1)
+    known = (target != ignore).unsqueeze(1).float()
+    terms = []
+    for c in ids:
+        p = prob[:, c : c + 1] * known
+        g = (target == c).unsqueeze(1).float()
+        terms.append(1.0 - (2.0 * (p * g).sum() + 1.0) / (p.sum() + g.sum() + 1.0))
+    return torch.stack(terms).mean()
 
 
 class TrainSet(Dataset[tuple[torch.Tensor, ...]]):
@@ -573,6 +597,9 @@ def train(
         model=cfg.model, label_set=labels, width=cfg.width, height=cfg.height, mean=MEAN, std=STD
     )
     skip = class_ids(labels, cfg.distill.skip, "distill.skip") if cfg.distill else []
+    dice = class_ids(labels, cfg.loss.dice_classes, "loss.dice_classes")
+    if cfg.loss.dice_weight and not dice:
+        raise ConfigError("loss.dice_weight is set but loss.dice_classes names no class")
     tie = cfg.tie_slopes
     if tie is not None:
         spec_v = REGISTRY.get(tie.variant)
@@ -668,6 +695,10 @@ def train(
                 else:
                     loss = F.cross_entropy(
                         logits, y, weight=weight, ignore_index=labels.ignore_index
+                    )
+                if cfg.loss.dice_weight:
+                    loss = loss + cfg.loss.dice_weight * dice_loss(
+                        logits, y, dice, labels.ignore_index
                     )
                 if cfg.distill is not None and stage.name == "full":
                     loss = loss + cfg.distill.weight * distill_loss(

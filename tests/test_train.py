@@ -13,6 +13,7 @@ from assist.data.augment import AugmentConfig, augment
 from assist.data.datasets import DatasetError, Mixture, SourceConfig, camvid, open_source
 from assist.export import load_checkpoint
 from assist.train import (
+    dice_loss,
     focal_loss,
     load_config,
     param_groups,
@@ -63,6 +64,49 @@ def test_focal_loss_is_the_papers_eq5() -> None:
     assert torch.isclose(focal_loss(logits, target, 0.0, None, 255), -torch.log(p))  # gamma 0 = CE
     ignored = torch.tensor([[[255]]])
     assert torch.isnan(focal_loss(logits, ignored, 2.0, None, 255))  # nothing labelled
+
+
+def test_dice_loss_scores_the_overlap_of_each_named_class() -> None:
+    target = torch.tensor([[[0, 0, 2, 2], [0, 0, 2, 255]]])  # 1x2x4, one pixel unlabelled
+
+    def logits_for(classes: torch.Tensor) -> torch.Tensor:
+        return torch.nn.functional.one_hot(classes.clamp(max=2), 3).permute(0, 3, 1, 2) * 50.0
+
+    right = logits_for(target)
+    assert dice_loss(right, target, [2], 255) == pytest.approx(0.0, abs=1e-6)
+    wrong = logits_for(torch.where(target == 2, 0, 2))  # curb everywhere but on the curb
+    # no overlap: 1 - 1 / (|p| + |g| + 1), with 4 predicted and 3 true labelled pixels
+    assert dice_loss(wrong, target, [2], 255) == pytest.approx(1 - 1 / 8, abs=1e-4)
+    # the unlabelled pixel counts for nothing, whatever is predicted there
+    half = right.clone()
+    half[0, :, 1, 3] = torch.tensor([50.0, 0.0, 0.0])
+    assert dice_loss(half, target, [2], 255) == pytest.approx(0.0, abs=1e-6)
+    # a class neither labelled nor predicted costs nothing; classes are averaged
+    assert dice_loss(right, target, [1], 255) == pytest.approx(0.0, abs=1e-6)
+    both = dice_loss(wrong, target, [1, 2], 255)
+    assert both == pytest.approx((0.0 + (1 - 1 / 8)) / 2, abs=1e-4)
+    # it has a gradient that raises the curb where the curb is
+    x = torch.zeros(1, 3, 2, 4, requires_grad=True)
+    dice_loss(x, target, [2], 255).backward()
+    assert x.grad is not None and float(x.grad[0, 2, 0, 2]) < 0.0
+
+
+def test_a_run_with_the_dice_term_adds_it_to_the_loss(tmp_path: Path, walks: Path) -> None:
+    runs = {}
+    for weight in (0.0, 1.0):
+        cfg = small_config(
+            tmp_path,
+            walks,
+            model="espnetv2-s1",
+            loss={"dice_weight": weight, "dice_classes": ["curb", "obstacle"]},
+            stages=[{"name": "full", "epochs": 1}],
+            samples_per_epoch=4,
+        )
+        train(load_config(cfg), tmp_path / f"run{weight}", progress=False)
+        log = (tmp_path / f"run{weight}" / "log.jsonl").read_text().splitlines()
+        runs[weight] = json.loads(log[0])["loss"]
+    # the same seed and samples: the run with the term logs the focal loss plus the term
+    assert np.isfinite(runs[1.0]) and runs[1.0] > runs[0.0] + 0.1
 
 
 def test_augmentations_keep_labels_aligned() -> None:
@@ -171,6 +215,12 @@ def test_config_errors_name_the_field(tmp_path: Path, walks: Path) -> None:
     bad = small_config(tmp_path, walks, optim={"lr": 5.0})
     with pytest.raises(ConfigError, match=r"'optim.lr' = 5.0 is out of range"):
         load_config(bad)
+    no_class = small_config(tmp_path, walks, loss={"dice_weight": 0.5, "dice_classes": ["kerb"]})
+    with pytest.raises(ConfigError, match=r"loss\.dice_classes: kerb not in label set 'assist'"):
+        train(load_config(no_class), tmp_path / "run", progress=False)
+    unnamed = small_config(tmp_path, walks, loss={"dice_weight": 0.5})
+    with pytest.raises(ConfigError, match=r"loss\.dice_weight is set but loss\.dice_classes"):
+        train(load_config(unnamed), tmp_path / "run", progress=False)
     with pytest.raises(DatasetError, match="dataset folder not found"):
         open_source(SourceConfig(kind="camvid", root=str(tmp_path / "nope")), LABELS)
 
