@@ -1,6 +1,6 @@
 # The default's recipe (espnetv2-s2-shadows.yaml) continued from the default itself, with a
 # soft Dice term on the curb beside the focal loss (loss.dice_weight): the curb is a band a few
-# pixels tall, and on the synthetic walks the default finds only 28-36 % of its pixels (26-38 %
+# pixels tall, and on held-out synthetic walks the default finds only 28-36 % of its pixels (26-38 %
 # curb IoU even on the walks it trained on), though half-resolution logits could draw the
 # ground truth's curbs at about 90 % IoU (config/models/default.md, "Tried").
 # After the default's own commands (its card), with the same teacher caches:
