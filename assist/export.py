@@ -148,18 +148,22 @@ PRELU_TAG = "::prelu"
 
 
 def fast_prelus(proto: Any) -> dict[str, int]:
-    """Rewrite, in place, the PRelu nodes of the ONNX graph `proto` as exactly equal operations
-    that onnxruntime runs faster; returns how many became each. onnxruntime runs a per-channel
-    PRelu as a broadcast pass of its own, between reorders out of and back into its blocked
-    memory layout (docs/training.md has the profile and the timings).
+    """Rewrite, in place, the PRelu nodes of the ONNX graph `proto` as equal operations that
+    onnxruntime runs faster; returns how many became each. onnxruntime runs a per-channel PRelu
+    (and the element-wise Max and Min that could stand for it) as a pass of its own between
+    reorders out of and back into its blocked memory layout, which its convolutions keep
+    (docs/training.md has the profile and the timings).
     - a single slope a: LeakyRelu(alpha=a), which onnxruntime fuses into the convolution before
-      it (a model with one slope per layer, `assist.models.espnetv2.share_slopes`);
-    - every slope at most 1: Max(x, a x), which is PRelu there (a x <= x where x > 0 and a x
-      >= x where x < 0); every slope at least 1: Min(x, a x);
-    - slopes on both sides of 1: left a PRelu.
+      it (a model with one slope per layer, `assist.models.espnetv2.share_slopes`): the same
+      values bit for bit;
+    - one slope per channel of an image (slope shape C x 1 x 1): x + (1 - a) Relu(-x), as two
+      depthwise 1x1 convolutions (weights -1, then 1 - a, the Relu and the Add fused into them)
+      that stay in the blocked layout; PRelu's value rounded once more (1 - a is computed in
+      the graph from the slope itself, which the file keeps);
+    - any other slope: left a PRelu.
     The new nodes are named after the PRelu with `PRELU_TAG`, so assist/models/reimport.py can
     turn them back into the PRelu that torch traces."""
-    from onnx import helper, numpy_helper
+    from onnx import helper, numpy_helper, shape_inference
 
     graph = proto.graph
     inits = {i.name: i for i in graph.initializer}
@@ -167,7 +171,14 @@ def fast_prelus(proto: Any) -> dict[str, int]:
     for node in graph.node:
         if node.op_type == "Identity" and node.input[0] in inits:
             inits[node.output[0]] = inits[node.input[0]]
-    counts = {"LeakyRelu": 0, "Max": 0, "Min": 0, "PRelu": 0}
+    inferred = shape_inference.infer_shapes(proto).graph
+    ranks = {
+        v.name: len(v.type.tensor_type.shape.dim)
+        for v in [*inferred.value_info, *inferred.input]
+        if v.type.tensor_type.HasField("shape")
+    }
+    counts = {"LeakyRelu": 0, "depthwise": 0, "PRelu": 0}
+    one, axis = "assist::prelu_one", "assist::prelu_axis1"
     nodes = []
     for node in graph.node:
         slope = inits.get(node.input[1]) if node.op_type == "PRelu" else None
@@ -181,12 +192,29 @@ def fast_prelus(proto: Any) -> dict[str, int]:
             leaky.attribute.append(helper.make_attribute("alpha", float(a.reshape(()))))
             nodes.append(leaky)
             counts["LeakyRelu"] += 1
-        elif a.max() <= 1.0 or a.min() >= 1.0:
-            op = "Max" if a.max() <= 1.0 else "Min"
-            scaled = node.name + PRELU_TAG + "_ax"
-            nodes.append(helper.make_node("Mul", [x, node.input[1]], [scaled], name=scaled))
-            nodes.append(helper.make_node(op, [x, scaled], out, name=name))
-            counts[op] += 1
+        elif a.shape == (a.size, 1, 1) and ranks.get(x) == 4:
+            if not counts["depthwise"]:
+                graph.initializer.append(numpy_helper.from_array(np.ones((), a.dtype), one))
+                graph.initializer.append(numpy_helper.from_array(np.array([1], np.int64), axis))
+            c = a.size
+            flip = f"assist::prelu_minus_ones_{c}"
+            if flip not in inits:
+                inits[flip] = numpy_helper.from_array(-np.ones((c, 1, 1, 1), a.dtype), flip)
+                graph.initializer.append(inits[flip])
+            complement, weight, neg, pos, scaled = (
+                name + tag for tag in ("_1ma", "_w", "_neg", "_rn", "_ax")
+            )
+            nodes += [
+                helper.make_node("Sub", [one, node.input[1]], [complement], name=complement),
+                helper.make_node("Unsqueeze", [complement, axis], [weight], name=weight),
+                helper.make_node("Conv", [x, flip], [neg], name=neg, group=c, kernel_shape=[1, 1]),
+                helper.make_node("Relu", [neg], [pos], name=pos),
+                helper.make_node(
+                    "Conv", [pos, weight], [scaled], name=scaled, group=c, kernel_shape=[1, 1]
+                ),
+                helper.make_node("Add", [x, scaled], out, name=name),
+            ]
+            counts["depthwise"] += 1
         else:
             nodes.append(node)
             counts["PRelu"] += 1

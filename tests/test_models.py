@@ -45,11 +45,41 @@ def test_onnxruntime_matches_torch(name: str, tmp_path) -> None:  # type: ignore
     np.testing.assert_allclose(seg.logits(x), ref, rtol=1e-3, atol=1e-5)
 
 
+def _older_prelus(proto) -> None:  # type: ignore[no-untyped-def]
+    """The PRelu of a trace written as the exports before the depthwise form did: Mul(x, a)
+    and Max(x, a x) where every slope is at most 1, Min where every slope is at least 1."""
+    from onnx import helper, numpy_helper
+
+    from assist.export import PRELU_TAG
+
+    inits = {i.name: numpy_helper.to_array(i) for i in proto.graph.initializer}
+    nodes = []
+    for node in proto.graph.node:
+        a = inits.get(node.input[1]) if node.op_type == "PRelu" else None
+        if a is None or a.size == 1 or (a.min() < 1.0 < a.max()):
+            nodes.append(node)
+            continue
+        name = node.name + PRELU_TAG
+        op = "Max" if a.max() <= 1.0 else "Min"
+        nodes.append(
+            helper.make_node(
+                "Mul", [node.input[0], node.input[1]], [name + "_ax"], name=name + "_ax"
+            )
+        )
+        nodes.append(
+            helper.make_node(op, [node.input[0], name + "_ax"], list(node.output), name=name)
+        )
+    del proto.graph.node[:]
+    proto.graph.node.extend(nodes)
+
+
 def test_prelus_export_as_the_faster_ops_they_equal(tmp_path) -> None:  # type: ignore[no-untyped-def]
     import onnx
 
     from app.cli import main
+    from assist.export import fast_prelus, trace_onnx
     from assist.models.espnetv2 import share_slopes
+    from assist.models.reimport import restore_prelus
 
     torch.manual_seed(0)
     conv = torch.nn.Conv2d
@@ -61,36 +91,62 @@ def test_prelus_export_as_the_faster_ops_they_equal(tmp_path) -> None:  # type: 
         return p
 
     model = torch.nn.Sequential(
-        conv(3, 8, 3, padding=1), prelu(8, -0.6, 1.0),  # every slope <= 1: Max(x, a x)
-        conv(8, 8, 1), prelu(8, 1.0, 1.6),  # every slope >= 1: Min(x, a x)
-        conv(8, 8, 1), prelu(8, -0.5, 1.5),  # both sides of 1: stays a PRelu
+        conv(3, 8, 3, padding=1), prelu(8, -0.6, 1.0),  # per channel, every slope <= 1
+        conv(8, 8, 1), prelu(8, 1.0, 1.6),  # every slope >= 1
+        conv(8, 8, 1), prelu(8, -0.5, 1.5),  # both sides of 1
         conv(8, 8, 1), torch.nn.PReLU(1, init=-0.3),  # one slope: LeakyRelu
         conv(8, 8, 1), torch.nn.PReLU(1, init=-0.3),  # the same value: one shared initializer
         conv(8, N, 1),
     ).eval()  # fmt: skip
     meta = ModelMeta(model="erfpsp-seq", label_set=LABELS, width=32, height=24)
+
+    def ops(path: object) -> list[int]:
+        kinds = [n.op_type for n in onnx.load(str(path)).graph.node]
+        return [kinds.count(k) for k in ("PRelu", "LeakyRelu", "Conv", "Relu", "Max", "Min")]
+
+    # the three per-channel PRelu: two depthwise convolutions each, beside the model's six
     path = export_onnx(model, meta, tmp_path / "m.onnx")
-    ops = [n.op_type for n in onnx.load(str(path)).graph.node]
-    assert [ops.count(k) for k in ("Max", "Min", "PRelu", "LeakyRelu")] == [1, 1, 1, 2]
+    assert ops(path) == [0, 2, 12, 3, 0, 0]
     x = np.random.default_rng(2).standard_normal((1, 3, 24, 32)).astype(np.float32) * 3
     with torch.inference_mode():
         ref = model(torch.from_numpy(x)).numpy()
     np.testing.assert_allclose(Segmenter(path).logits(x), ref, rtol=1e-5, atol=1e-6)
-    # an earlier export, rewritten in place by `assist export FILE.onnx`, is the same function
+    # the file keeps the slopes themselves: restored, the graph is the trace again
     plain = tmp_path / "plain.onnx"
-    from assist.export import trace_onnx
-
     trace_onnx(model, 32, 24, str(plain))
+    trace = onnx.load(str(plain))
+    back = onnx.load(str(path))
+    restore_prelus(back)
+    kept = [[n.op_type for n in p.graph.node if n.op_type != "Identity"] for p in (back, trace)]
+    assert kept[0] == kept[1]
+
+    def slopes(graph: object) -> set[bytes]:
+        return {
+            onnx.numpy_helper.to_array(i).tobytes()
+            for i in graph.initializer  # type: ignore[attr-defined]
+            if list(i.dims) == [8, 1, 1]
+        }
+
+    assert len(slopes(back.graph)) == 3 and slopes(back.graph) == slopes(trace.graph)
+    counts = fast_prelus(trace)
+    assert counts == {"LeakyRelu": 2, "depthwise": 3, "PRelu": 0}
+    # earlier files, rewritten in place by `assist export FILE.onnx`, are the same function:
+    # a plain trace, an export in the older Max / Min form, and this form itself again
+    older = tmp_path / "older.onnx"
     proto = onnx.load(str(plain))
-    for key, value in meta.to_props().items():
-        entry = proto.metadata_props.add()
-        entry.key, entry.value = key, value
-    onnx.save(proto, str(plain))
-    assert [n.op_type for n in proto.graph.node].count("PRelu") == 5
-    assert main(["export", str(plain), "--out", str(plain)]) == 0
-    ops = [n.op_type for n in onnx.load(str(plain)).graph.node]
-    assert [ops.count(k) for k in ("Max", "Min", "PRelu", "LeakyRelu")] == [1, 1, 1, 2]
-    np.testing.assert_allclose(Segmenter(plain).logits(x), ref, rtol=1e-5, atol=1e-6)
+    _older_prelus(proto)
+    for file, graph in ((plain, onnx.load(str(plain))), (older, proto)):
+        for key, value in meta.to_props().items():
+            entry = graph.metadata_props.add()
+            entry.key, entry.value = key, value
+        onnx.save(graph, str(file))
+    assert ops(plain)[0] == 5 and ops(older)[4:] == [1, 1]
+    for file in (plain, older, path):
+        before = Segmenter(file).logits(x)
+        assert main(["export", str(file), "--out", str(file)]) == 0
+        assert ops(file) == [0, 2, 12, 3, 0, 0]
+        np.testing.assert_allclose(Segmenter(file).logits(x), ref, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(Segmenter(file).logits(x), before, rtol=1e-5, atol=1e-6)
     assert main(["export", str(plain), "--out", str(plain), "--size", "64x48"]) == 2
     # the variant has no per-channel slope left, so its export has no PRelu at all
     variant = create_model("espnetv2-s2-ls", N)

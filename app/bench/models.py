@@ -188,9 +188,9 @@ class Prepared:
 
 
 def prepare_file(path: Path, threads: int) -> Prepared:
-    """A shipped ONNX file as it is, at its own input size, in onnxruntime fp32: its trained
-    values decide how the export's graph passes rewrote it (`assist.export.fast_prelus`), which
-    a randomly initialised model of the same architecture does not show."""
+    """A shipped ONNX file as it is, at its own input size, in onnxruntime fp32: the graph that
+    runs, with the rewrite of its PRelu that its export made (`assist.export.fast_prelus`; an
+    older file may hold an older one), which a freshly exported random model need not show."""
     try:
         seg = Segmenter(path, threads=threads)
     except ModelError as exc:

@@ -158,12 +158,14 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def _reexport(args: argparse.Namespace) -> int:
-    """An earlier export rewritten by the export's graph passes (`fast_prelus`), checked against
-    the original in onnxruntime; the file itself is replaced only once the check passes."""
+    """An earlier export rewritten by the export's graph passes (`fast_prelus`, after an older
+    export's rewrite of its PRelu is undone), checked against the original in onnxruntime; the
+    file itself is replaced only once the check passes."""
     import numpy as np
     import onnx
 
     from assist.export import fast_prelus, parity
+    from assist.models.reimport import restore_prelus
     from assist.runtime import Segmenter
 
     if args.size or args.int8:
@@ -171,6 +173,7 @@ def _reexport(args: argparse.Namespace) -> int:
     src, out = Path(args.checkpoint), Path(args.out)
     old = Segmenter(src)
     proto = onnx.load(str(src))
+    restore_prelus(proto)
     counts = fast_prelus(proto)
     onnx.checker.check_model(proto)
     tmp = out.with_name(out.name + ".tmp")

@@ -62,24 +62,29 @@ def _load(path: Path) -> Any:
         raise ReimportError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
 
 
-def _prelus_back(proto: Any) -> None:
+def restore_prelus(proto: Any) -> None:
     """Undo, in place, what `assist.export.fast_prelus` did at export (the nodes it named with
-    `PRELU_TAG`): each LeakyRelu, or Mul and Max / Min, becomes again the PRelu torch traces,
-    a LeakyRelu's slope an initializer of the shape torch's exporter gives a single slope, so
-    the graph matches the reference export."""
+    `PRELU_TAG`): each LeakyRelu, each x + (1 - a) Relu(-x) of depthwise convolutions, and each
+    Mul and Max / Min of the exports before those, becomes again the PRelu torch traces, a
+    LeakyRelu's slope an initializer of the shape torch's exporter gives a single slope, so the
+    graph matches the reference export."""
     from onnx import helper, numpy_helper
 
     from assist.export import PRELU_TAG
 
     nodes = []
-    pending: dict[str, str] = {}  # PRelu name -> its slope, from the Mul before its Max / Min
+    slopes: dict[str, str] = {}  # PRelu name -> its slope: the Sub's 1 - a, or an older Mul's a x
+    inputs: dict[str, str] = {}  # PRelu name -> its input, from the convolution of -x
     for k, node in enumerate(proto.graph.node):
-        if not node.name.endswith(PRELU_TAG) and not node.name.endswith(PRELU_TAG + "_ax"):
+        name, tag, rest = node.name.rpartition(PRELU_TAG)
+        if not tag or rest not in ("", "_1ma", "_w", "_neg", "_rn", "_ax"):
             nodes.append(node)
             continue
-        name = node.name.rsplit(PRELU_TAG, 1)[0]
-        if node.op_type == "Mul":  # the a x of a Max / Min: its slope is the PRelu's
-            pending[name] = node.input[1]
+        if rest == "_1ma" or (rest == "_ax" and node.op_type == "Mul"):
+            slopes[name] = node.input[1]
+        elif rest == "_neg":
+            inputs[name] = node.input[0]
+        if rest:
             continue
         if node.op_type == "LeakyRelu":
             alpha = next((a.f for a in node.attribute if a.name == "alpha"), 0.01)
@@ -89,12 +94,15 @@ def _prelus_back(proto: Any) -> None:
             proto.graph.initializer.append(slope)
             slope_name = slope.name
         else:
-            slope_name = pending.pop(name)
-        nodes.append(
-            helper.make_node("PRelu", [node.input[0], slope_name], list(node.output), name)
-        )
+            slope_name = slopes.pop(name)
+        x = inputs.pop(name, node.input[0])
+        nodes.append(helper.make_node("PRelu", [x, slope_name], list(node.output), name))
     del proto.graph.node[:]
     proto.graph.node.extend(nodes)
+    read = {i for n in nodes for i in n.input}
+    keep = [t for t in proto.graph.initializer if t.name in read]
+    del proto.graph.initializer[:]
+    proto.graph.initializer.extend(keep)
 
 
 def _meta(proto: Any, path: Path) -> ModelMeta:
@@ -189,7 +197,7 @@ def load_onnx_weights(
 
     path = Path(path)
     proto = _load(path)
-    _prelus_back(proto)
+    restore_prelus(proto)
     meta = _meta(proto, path)
     if meta.model != name or [c.name for c in meta.label_set.classes] != [
         c.name for c in labels.classes
