@@ -220,12 +220,13 @@ def fast_prelus(proto: Any) -> dict[str, int]:
             counts["PRelu"] += 1
     del graph.node[:]
     graph.node.extend(nodes)
-    _drop_unused(graph)
+    drop_unused(graph)
     return counts
 
 
-def _drop_unused(graph: Any) -> None:
-    """Remove the Identity nodes and initializers that no node or output reads any more."""
+def drop_unused(graph: Any) -> None:
+    """Remove, in place, the Identity nodes and initializers that no node or output of the ONNX
+    `graph` reads any more (after a rewrite of its nodes)."""
     while True:
         read = {name for node in graph.node for name in node.input}
         read.update(o.name for o in graph.output)

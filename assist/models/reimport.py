@@ -70,7 +70,7 @@ def restore_prelus(proto: Any) -> None:
     graph matches the reference export."""
     from onnx import helper, numpy_helper
 
-    from assist.export import PRELU_TAG
+    from assist.export import PRELU_TAG, drop_unused
 
     nodes = []
     slopes: dict[str, str] = {}  # PRelu name -> its slope: the Sub's 1 - a, or an older Mul's a x
@@ -99,10 +99,7 @@ def restore_prelus(proto: Any) -> None:
         nodes.append(helper.make_node("PRelu", [x, slope_name], list(node.output), name))
     del proto.graph.node[:]
     proto.graph.node.extend(nodes)
-    read = {i for n in nodes for i in n.input}
-    keep = [t for t in proto.graph.initializer if t.name in read]
-    del proto.graph.initializer[:]
-    proto.graph.initializer.extend(keep)
+    drop_unused(proto.graph)
 
 
 def _meta(proto: Any, path: Path) -> ModelMeta:
