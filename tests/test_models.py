@@ -147,6 +147,7 @@ def test_prelus_export_as_the_faster_ops_they_equal(tmp_path) -> None:  # type: 
         assert ops(file) == [0, 2, 12, 3, 0, 0]
         np.testing.assert_allclose(Segmenter(file).logits(x), ref, rtol=1e-5, atol=1e-6)
         np.testing.assert_allclose(Segmenter(file).logits(x), before, rtol=1e-5, atol=1e-6)
+    # a new size is a new model (tests/test_reimport.py), never written in place
     assert main(["export", str(plain), "--out", str(plain), "--size", "64x48"]) == 2
     # the variant has no per-channel slope left, so its export has no PRelu at all
     variant = create_model("espnetv2-s2-ls", N)

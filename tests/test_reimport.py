@@ -213,3 +213,21 @@ def test_the_shipped_default_reads_back() -> None:
     model = create_model(name, len(LABELS.classes))
     done = load_onnx_weights(model, path, LABELS, name)  # checked against the file inside
     assert done.folded and done.tensors > 100
+
+
+def test_an_export_is_exported_anew_at_another_size(tmp_path: Path) -> None:
+    from assist.models.reimport import model_from_onnx
+    from assist.runtime import Segmenter
+
+    source = trained_like("espnetv2-s1")
+    path = export(source, "espnetv2-s1", tmp_path / "m.onnx")
+    model, meta = model_from_onnx(path)
+    assert meta.model == "espnetv2-s1" and not model.training
+    big = tmp_path / "big.onnx"
+    assert main(["export", str(path), "--out", str(big), "--size", "96x72"]) == 0
+    seg = Segmenter(big)
+    assert (seg.meta.width, seg.meta.height) == (96, 72)
+    x = torch.rand(1, 3, 72, 96, generator=torch.Generator().manual_seed(2)) * 4 - 2
+    with torch.inference_mode():
+        ref = source(x).numpy()
+    assert np.abs(seg.logits(x.numpy()) - ref).max() <= 1e-4 * np.abs(ref).max()

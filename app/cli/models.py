@@ -109,15 +109,29 @@ def cmd_export(args: argparse.Namespace) -> int:
     from assist.runtime import Segmenter
 
     if Path(args.checkpoint).suffix == ".onnx":
-        return _reexport(args)
-    ckpt = load_checkpoint(args.checkpoint)
-    meta = ckpt.meta
+        if not (args.size or args.tta or args.int8):
+            return _reexport(args)
+        from assist.models.reimport import model_from_onnx
+
+        if Path(args.out).resolve() == Path(args.checkpoint).resolve():
+            raise ConfigError(
+                f"{args.out}: --size, --tta and --int8 write a new model; give --out another file"
+            )
+        model, meta = model_from_onnx(args.checkpoint)
+    else:
+        ckpt = load_checkpoint(args.checkpoint)
+        model, meta = ckpt.model, ckpt.meta
     if args.size:
         meta.width, meta.height = args.size
-    out = export_onnx(ckpt.model, meta, args.out)
+    if args.tta:
+        from assist.models.tta import ViewAveraged
+
+        model = ViewAveraged(model, args.tta)
+        meta.extra["tta"] = model.describe()
+    out = export_onnx(model, meta, args.out)
     x = np.random.default_rng(0).standard_normal((1, 3, meta.height, meta.width)).astype(np.float32)
     with torch.inference_mode():
-        ref = ckpt.model(torch.from_numpy(x)).numpy()
+        ref = model.eval()(torch.from_numpy(x)).numpy()
     seg = Segmenter(out)
     got = seg.logits(x)
     check = parity(ref, got)
@@ -128,9 +142,10 @@ def cmd_export(args: argparse.Namespace) -> int:
         check.outside,
         check.ok,
     )
+    tta = "" if not args.tta else f" at scales {args.tta} and mirrored, averaged"
     print(
-        f"wrote {out}: {meta.model}, {meta.width}x{meta.height}, {len(meta.label_set.classes)} classes "
-        f"({meta.label_set.name}); onnxruntime vs torch: max |diff| {err:.2e} ({err / scale:.1e} of the "
+        f"wrote {out}: {meta.model}{tta}, {meta.width}x{meta.height}, "
+        f"{len(meta.label_set.classes)} classes ({meta.label_set.name}); onnxruntime vs torch: max |diff| {err:.2e} ({err / scale:.1e} of the "
         f"logit range), classes agree on {100 * agree:.2f} % of pixels, {100 * outside:.3f} % of logits "
         f"outside rtol 1e-3 / atol 1e-5 ({'ok' if ok else 'OUT OF TOLERANCE'})"
     )
@@ -168,8 +183,6 @@ def _reexport(args: argparse.Namespace) -> int:
     from assist.models.reimport import restore_prelus
     from assist.runtime import Segmenter
 
-    if args.size or args.int8:
-        raise ConfigError(f"{args.checkpoint}: --size and --int8 need a checkpoint (.pt)")
     src, out = Path(args.checkpoint), Path(args.out)
     old = Segmenter(src)
     proto = onnx.load(str(src))
@@ -301,10 +314,20 @@ def register_export(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p.add_argument(
         "checkpoint",
-        help="checkpoint written by assist train (.pt), or an assist ONNX export to rewrite",
+        help="checkpoint written by assist train (.pt), or an assist ONNX export: rewritten "
+        "with the current graph passes, or with --size, --tta or --int8 its weights read back "
+        "and exported anew",
     )
     p.add_argument("--out", required=True, help="ONNX file to write")
     p.add_argument("--size", type=size_arg, help="input size WIDTHxHEIGHT [the checkpoint's]")
+    p.add_argument(
+        "--tta",
+        type=float,
+        nargs="+",
+        metavar="SCALE",
+        help="an offline teacher: run the model at these scales of its input (e.g. 0.75 1 "
+        "1.25), each also mirrored, and average the class probabilities, all in one file",
+    )
     p.add_argument(
         "--int8", action="store_true", help="also write OUT-int8.onnx, statically quantised"
     )

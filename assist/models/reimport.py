@@ -111,6 +111,18 @@ def read_meta(path: Path) -> ModelMeta:
     return _meta(_load(path), path)
 
 
+def model_from_onnx(path: Path | str) -> tuple[nn.Module, ModelMeta]:
+    """The torch model of the assist ONNX export `path` with its weights read back
+    (`load_onnx_weights`), in eval mode, and the file's metadata."""
+    from assist.models import create_model
+
+    path = Path(path)
+    meta = read_meta(path)
+    model = create_model(meta.model, len(meta.label_set.classes))
+    load_onnx_weights(model, path, meta.label_set, meta.model)
+    return model.eval(), meta
+
+
 def _norm(bn: nn.BatchNorm2d) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """A batch norm's scale, shift, running mean and running variance."""
     parts = (bn.weight, bn.bias, bn.running_mean, bn.running_var)
@@ -196,6 +208,12 @@ def load_onnx_weights(
     proto = _load(path)
     restore_prelus(proto)
     meta = _meta(proto, path)
+    if "tta" in meta.extra:
+        raise ReimportError(
+            f"init.weights: {path} is a test-time-augmented teacher (assist export --tta), "
+            "several runs of the model in one graph; start from the checkpoint or the plain "
+            "export it was made from"
+        )
     if meta.model != name or [c.name for c in meta.label_set.classes] != [
         c.name for c in labels.classes
     ]:
