@@ -33,7 +33,12 @@ def test_figures_are_read_from_the_json_and_judged(tmp_path: Path) -> None:
                     "traversable_IoU": 0.97,
                     "mIoU": 0.75,
                     "iou": {"road": 0.97, "sidewalk": 0.5},
-                }
+                },
+                # the offline teacher has rows of its own; the default's are not read from it
+                "teacher on camvid:x:val": {
+                    "mIoU": 0.757,
+                    "iou": {"road": 0.99, "sidewalk": 0.876},
+                },
             }
         )
     )
@@ -67,6 +72,8 @@ def test_figures_are_read_from_the_json_and_judged(tmp_path: Path) -> None:
     assert "model masks | >= 90 % | 80.0% | missed |" in table
     assert "| false warnings per minute, model masks | <= 1 | 0.50 | met |" in table
     assert "held-out synthetic walks tPA | >= 95 % | not measured |" in table
+    assert "CamVid val 11-class mIoU | >= 75 % | 75.7% | met |" in table
+    assert "CamVid val sidewalk IoU | >= 89 % | 87.6% | missed |" in table
     readme = tmp_path / "R.md"
     readme.write_text(f"# x\n{BEGIN}\nold\n{END}\nafter\n")
     assert update(readme, tmp_path) and "old" not in readme.read_text()

@@ -299,3 +299,11 @@ def test_the_best_checkpoint_can_weigh_every_validation_source() -> None:
     assert selection_score(entry, ["camvid", "walks(3)"], "first") == pytest.approx(0.6)
     assert selection_score(entry, ["camvid", "walks(3)"], "mean") == pytest.approx(0.5)
     assert selection_score(entry, [], "mean") == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize(
+    "recipe", sorted(p.name for p in (ROOT / "config" / "train").glob("*.yaml"))
+)
+def test_every_shipped_recipe_is_a_valid_config(recipe: str) -> None:
+    cfg = load_config(ROOT / "config" / "train" / recipe)
+    assert cfg.stages and cfg.train

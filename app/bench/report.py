@@ -29,11 +29,12 @@ class Row:
     unit: str = "%"
 
 
-def _eval(key: str, metric: str) -> Callable[[Any], float | None]:
-    """A metric of the default model in an `assist eval --json` file (key: the data spec)."""
+def _eval(key: str, metric: str, model: str = "default") -> Callable[[Any], float | None]:
+    """A metric of `model` (the default, or the best offline `teacher`) in an `assist eval
+    --json` file, whose entries are named after the model file's stem (key: the data spec)."""
 
     def read(d: dict[str, Any]) -> float | None:
-        entry = next((v for k, v in d.items() if k.startswith(f"default on {key}:")), None)
+        entry = next((v for k, v in d.items() if k.startswith(f"{model} on {key}:")), None)
         if entry is None:
             return None
         value = entry["iou"].get(metric) if metric in entry.get("iou", {}) else entry.get(metric)
@@ -170,6 +171,20 @@ ROWS = (
         lambda v: v >= 72.0,
     ),
     Row(
+        "best teacher (offline, any size) CamVid val 11-class mIoU",
+        ">= 75 %",
+        "eval_camvid.json",
+        _eval("camvid", "mIoU", "teacher"),
+        lambda v: v >= 75.0,
+    ),
+    Row(
+        "best teacher (offline, any size) CamVid val sidewalk IoU",
+        ">= 89 %",
+        "eval_camvid.json",
+        _eval("camvid", "sidewalk", "teacher"),
+        lambda v: v >= 89.0,
+    ),
+    Row(
         "held-out synthetic walks (seed 901, 5 cameras) curb IoU",
         ">= 50 %",
         "eval_heldout.json",
@@ -304,7 +319,7 @@ ROWS = (
 )
 
 COMMANDS = {
-    "eval_camvid.json": "assist eval --model config/models/*.onnx --data camvid:../shared/data/camvid:val --json docs/results/eval_camvid.json",
+    "eval_camvid.json": "assist eval --model config/models/*.onnx --data camvid:../shared/data/camvid:val --json docs/results/eval_camvid.json; the teacher rows: assist export config/models/espnetv2-s2-teacher2.onnx --out teacher.onnx --tta 0.75 1 1.25, then assist eval --model teacher.onnx with the same --data",
     "eval_heldout.json": "assist eval --model config/models/*.onnx --data walks:DIR... (seed 901, every camera) --json docs/results/eval_heldout.json",
     "bench_feedback_model.json": "assist bench --suite feedback --masks model --seeds 8 13 14 15 25 --frames 450 --json docs/results/bench_feedback_model.json",
     "bench_feedback.json": "assist bench --suite feedback --seeds 8 13 --frames 300 --json docs/results/bench_feedback.json",
