@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-#: Views are sized in whole multiples of this many pixels (feature maps whole at each stride).
+#: Views are sized in whole multiples of this many pixels, as the networks' early strides divide.
 STEP = 8
 
 #: The least averaged probability, so that its log stays finite.
