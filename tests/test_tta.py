@@ -26,8 +26,7 @@ class Lopsided(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[-2:]
         col = torch.linspace(0.0, 1.0, int(w)).expand(1, 1, int(h), int(w))
-        logits = torch.cat([x[:, :1] * 3 + col * 4, x[:, 1:2] - col, x[:, 2:3] * 0 + w / 50], 1)
-        return logits
+        return torch.cat([x[:, :1] * 3 + col * 4, x[:, 1:2] - col, x[:, 2:3] * 0 + w / 50], 1)
 
 
 def test_views_are_rounded_to_whole_strides() -> None:
@@ -99,8 +98,8 @@ def test_export_tta_writes_one_model_that_the_runtime_runs(tmp_path: Path, capsy
         load_onnx_weights(create_model("enet", N), out, LABELS, "enet")
     # nor to wrap again; a plain export is read back and wrapped like its checkpoint
     assert main(["export", str(out), "--out", str(tmp_path / "u.onnx"), "--tta", "1"]) == 2
-    plain = tmp_path / "p.onnx"
-    assert main(["export", str(ck), "--out", str(plain)]) == 0
+    plain_file = tmp_path / "p.onnx"
+    assert main(["export", str(ck), "--out", str(plain_file)]) == 0
     again = tmp_path / "again.onnx"
-    assert main(["export", str(plain), "--out", str(again), "--tta", "0.75", "1"]) == 0
+    assert main(["export", str(plain_file), "--out", str(again), "--tta", "0.75", "1"]) == 0
     assert np.allclose(np.exp(Segmenter(again).logits(x)), want, atol=1e-4)
