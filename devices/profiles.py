@@ -102,6 +102,13 @@ class Stereo:
     # times its smoothed vertical gradient (`assist bench --suite stereo`; 0: off). hh4 and hh
     # have no pull and take no correction.
     pull_rows: float = spec(default=1.5, range=(0.0, 5.0), unit="px")
+    # Rows matched as one, for a slower CPU: the rectified grey pair is averaged over this many
+    # rows before matching, and the disparities are brought back to every row. Disparity runs
+    # along the rows, so depth keeps most of its precision, and matching takes about half the
+    # time at 2, with a little more error at range (`assist bench --suite stereo` measures 2
+    # beside the profile's choice; docs/cameras.md). The window, the speckle filter's area, the
+    # smoothing's height and the pull correction count matched rows (1: every row matched).
+    row_step: int = spec(default=1, range=(1, 4))
     # Gaussian blur of both eyes before matching, in pixels at the matching width, against
     # sensor noise and, applied before the eyes are shrunk to that width, aliasing (0: off).
     blur_px: float = spec(default=0.8, range=(0.0, 3.0), unit="px")

@@ -385,48 +385,83 @@ class StereoMatcher:
             )
         else:
             raise CalibrationError(f"stereo matcher '{s.matcher}': expected sgbm or bm")
-        m.setSpeckleWindowSize(s.speckle_window)
+        self.row_step = s.row_step
+        # a blob's area in matched pixels: row_step rows of the image make one
+        m.setSpeckleWindowSize(s.speckle_window // s.row_step)
         m.setSpeckleRange(s.speckle_range)
         m.setDisp12MaxDiff(s.lr_max_diff)
         self.matcher = m
-        self.smooth = (s.smooth_px | 1, (s.smooth_px * 2) | 1) if s.smooth_px > 1 else None
+        tall = (s.smooth_px * 2) // s.row_step
+        self.smooth = (s.smooth_px | 1, tall | 1) if s.smooth_px > 1 else None
         three_way = s.matcher == "sgbm" and s.sgbm_paths == "3way"
         self.pull_rows = s.pull_rows if three_way else 0.0
         self.num_disparities = n
+        # the columns, and the image rows at the top and bottom, whose matching window hangs
+        # over the edge: as many image rows when row_step rows are matched as one (fewer
+        # matched rows, whose window reaches further; the stereo bench's nearest range bin,
+        # where the bottom rows fall, keeps its error)
         self.margin = block // 2 + 1
+        self.margin_rows = -(-self.margin // s.row_step)
         self.fb = float(fx_px * baseline_m)
         self.range_m = range_m
 
     def disparity(self, left_grey: np.ndarray, right_grey: np.ndarray) -> np.ndarray:
         """float32 HxW disparity in pixels of the rectified left image, NaN where unmatched.
 
-        The images are matched as given: `Rectifier.grey_pair` makes them, blurred."""
+        The images are matched as given (`Rectifier.grey_pair` makes them, blurred), each
+        `row_step` rows averaged into one first; the matched rows' disparities are then
+        interpolated back to every row (`_every_row`)."""
+        h, w = left_grey.shape[:2]
+        if self.row_step > 1:
+            size = (w, max(1, round(h / self.row_step)))
+            left_grey, right_grey = (
+                cv2.resize(g, size, interpolation=cv2.INTER_AREA) for g in (left_grey, right_grey)
+            )
         raw = self.matcher.compute(left_grey, right_grey)
         disp = raw.astype(np.float32) * np.float32(1 / 16)
         valid = raw > 0
         # the matching window hangs over the image's edge there: those disparities are guesses
-        m = self.margin
-        valid[:m] = valid[-m:] = False
+        m, r = self.margin, self.margin_rows
+        valid[:r] = valid[-r:] = False
         valid[:, -m:] = False
         if self.smooth is not None:
             disp = self._smooth(disp, valid)
         if self.pull_rows:
             disp = self._unpull(disp, valid)
+        if self.row_step > 1:
+            return self._every_row(disp, valid, h)
         disp[~valid] = np.nan
         return disp
+
+    @staticmethod
+    def _every_row(disp: np.ndarray, valid: np.ndarray, height: int) -> np.ndarray:
+        """The matched rows' disparities at every one of `height` rows, NaN where unmatched.
+
+        Linear between matched rows, each of which stands for the rows it averaged (their
+        middle), so a slanted ground keeps its gradient; a row between a valid and an unmatched
+        one is valid only where mostly valid rows made it (weights of 3/4 or more)."""
+        size = (disp.shape[1], height)
+        w = valid.astype(np.float32)
+        num = cv2.resize(np.where(valid, disp, np.float32(0)), size, interpolation=cv2.INTER_LINEAR)
+        den = cv2.resize(w, size, interpolation=cv2.INTER_LINEAR)
+        out = cv2.divide(num, cv2.max(den, 1e-6))
+        out[den < 0.75] = np.nan
+        return out
 
     def _unpull(self, disp: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Undo the pull of 3way's one vertical path, which runs down the image only.
 
         Its costs reach each pixel from the rows above, so on a surface whose disparity changes
         down the image (the ground: it grows by baseline / camera height per row) each estimate
-        lands where the rows `pull_rows` above would be, short by that many rows times the
-        vertical gradient; depth comes out long. The gradient is taken over a 9 px window and
-        used only where it is gentle (below 0.2 px per row), which keeps depth edges as they are.
+        lands where the rows `pull_rows` above would be (matched rows), short by that many rows
+        times the vertical gradient; depth comes out long. The gradient is taken over a window
+        9 px wide and about 9 image rows tall and used only where it is gentle (below 0.2 px per
+        image row), which keeps depth edges as they are.
         """
         x = np.where(valid, disp, np.float32(0))
-        gy = cv2.blur(cv2.Sobel(x, cv2.CV_32F, 0, 1, ksize=3, scale=1 / 8), (9, 9))
-        use = valid & (np.abs(gy) < 0.2)
+        r = self.row_step  # a matched row is r rows of the image: gradients per row grow by r
+        gy = cv2.blur(cv2.Sobel(x, cv2.CV_32F, 0, 1, ksize=3, scale=1 / 8), (9, (9 // r) | 1))
+        use = valid & (np.abs(gy) < 0.2 * r)
         np.copyto(disp, disp + np.float32(self.pull_rows) * gy, where=use)
         return disp
 

@@ -501,3 +501,33 @@ def test_the_eyes_are_blurred_before_they_are_shrunk() -> None:
         tuple(cv2.GaussianBlur(e, (0, 0), 0.8) for e in (rect.left(left), rect.right(right)))
     )
     assert first < 0.8 * after, (first, after)
+
+
+def test_two_rows_matched_as_one_keep_the_depth(stereo_walk: Path) -> None:
+    # stereo.row_step 2: the pair averaged over two rows before matching, the disparities
+    # brought back to every row; disparity runs along the rows, so depth keeps its precision
+    calib = stereo_walk / "SN1000.conf"
+    every = accuracy(stereo_walk, calib)
+    halved = accuracy(stereo_walk, calib, row_step=2)
+    assert (every["row_step"], halved["row_step"]) == (1, 2)
+    assert halved["height"] == every["height"]  # depth at every row of the left image
+    for b in ("1-2 m", "2-3 m"):
+        err1, err2 = every["median_abs_error_pct"][b], halved["median_abs_error_pct"][b]
+        assert err2 < 3.0 and err2 < err1 + 0.3, (b, err1, err2)
+    assert halved["ground_valid_within_5m_pct"] >= 80.0, halved
+
+
+def test_matched_rows_come_back_at_every_row_with_their_gradient() -> None:
+    from devices.stereo import StereoMatcher
+
+    # a slanted ground: the disparity grows by 0.1 px per image row, 0.2 per matched row (each
+    # the mean of two rows, so standing at their middle, row 2k + 0.5)
+    k = np.arange(40, dtype=np.float32)[:, None]
+    disp = np.repeat(0.2 * (k + 0.25), 8, axis=1)  # 0.1 x (2k + 0.5)
+    valid = np.ones_like(disp, bool)
+    valid[30:] = False  # unmatched below matched row 30
+    out = StereoMatcher._every_row(disp, valid, 80)
+    rows = np.arange(80, dtype=np.float32)
+    inside = slice(1, 59)
+    np.testing.assert_allclose(out[inside, 3], 0.1 * rows[inside], atol=1e-5)
+    assert np.isnan(out[61:, 3]).all()  # rows made mostly from unmatched ones

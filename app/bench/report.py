@@ -68,12 +68,13 @@ def _key(name: str, scale: float = 1.0) -> Callable[[Any], float | None]:
 
 
 def _stereo(key: str, bin_m: str | None = None) -> Callable[[Any], float | None]:
-    """A figure of the default matching width, paths and pull correction in an `assist bench
-    --suite stereo` file (files from before the paths or the correction were benched have one
-    row per width, or no pull_rows)."""
+    """A figure of the default matching width, paths, pull correction and rows matched as one
+    in an `assist bench --suite stereo` file (files from before those were benched have one row
+    per width, or no pull_rows or row_step)."""
 
     def read(d: dict[str, Any]) -> float | None:
         paths, pull = d.get("default_paths"), d.get("default_pull_rows")
+        step = d.get("default_row_step")
         row = next(
             (
                 r
@@ -81,6 +82,7 @@ def _stereo(key: str, bin_m: str | None = None) -> Callable[[Any], float | None]
                 if r["width"] == d.get("default_width")
                 and (paths is None or r.get("sgbm_paths") == paths)
                 and (pull is None or r.get("pull_rows") == pull)
+                and (step is None or r.get("row_step", 1) == step)
             ),
             None,
         )

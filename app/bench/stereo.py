@@ -2,7 +2,8 @@
 
 A synthetic ZED Mini walk is rendered as a stereo pair (VGA eyes, lossless side-by-side video,
 calibration in Stereolabs' format) and played through the `zedmini-uvc` backend at several
-matching widths, then at the default width with the other semi-global matching paths
+matching widths, then at the default width with two rows matched as one (`stereo.row_step`, or
+every row if the profile matches two as one) and with the other semi-global matching paths
 (`stereo.sgbm_paths`). For each case it reports, against the world's true depth seen through the
 same rectification (the default case again without 3way's pull correction, `stereo.pull_rows`,
 shows what that correction does): the median absolute depth error as a share of range per 1 m
@@ -46,12 +47,18 @@ def accuracy(
     width: int | None = None,
     paths: str | None = None,
     pull_rows: float | None = None,
+    row_step: int | None = None,
 ) -> dict[str, Any]:
     """Depth errors, ground coverage and time of the backend on a rendered stereo pair; `width`,
-    `paths` and `pull_rows` override the profile's matching width, semi-global matching paths
-    and pull correction."""
+    `paths`, `pull_rows` and `row_step` override the profile's matching width, semi-global
+    matching paths, pull correction and rows matched as one."""
     profile = load_profile("zedmini")
-    changes: dict[str, Any] = {"width": width, "sgbm_paths": paths, "pull_rows": pull_rows}
+    changes: dict[str, Any] = {
+        "width": width,
+        "sgbm_paths": paths,
+        "pull_rows": pull_rows,
+        "row_step": row_step,
+    }
     changes = {k: v for k, v in changes.items() if v is not None}
     if changes:
         profile = dataclasses.replace(
@@ -94,6 +101,7 @@ def accuracy(
         "matcher": profile.stereo.matcher,
         "sgbm_paths": profile.stereo.sgbm_paths,
         "pull_rows": cam.matcher.pull_rows,
+        "row_step": cam.matcher.row_step,
         "frames": len(valid),
         "median_abs_error_pct": _median_pct(errs, np.abs),
         # the same errors with their sign: a bias (depth too long: positive)
@@ -154,10 +162,13 @@ def run(
     other_paths: tuple[str, ...] = ("hh4",),
 ) -> dict[str, Any]:
     """Render one stereo walk and measure the backend at each matching width, then at the
-    default width without the pull correction and with each of `other_paths` instead of the
-    profile's matching paths."""
-    default_width = load_profile("zedmini").stereo.width
+    default width with two rows matched as one (every row, if the profile matches two as one),
+    without the pull correction, and with each of `other_paths` instead of the profile's
+    matching paths."""
+    stereo = load_profile("zedmini").stereo
+    default_width = stereo.width
     cases: list[dict[str, Any]] = [{"width": w} for w in widths]
+    cases += [{"width": default_width, "row_step": 2 if stereo.row_step == 1 else 1}]
     cases += [{"width": default_width, "pull_rows": 0.0}]
     cases += [{"width": default_width, "paths": p} for p in other_paths]
     with tempfile.TemporaryDirectory(prefix="assist-stereo-bench-") as tmp:
@@ -175,14 +186,15 @@ def run(
         "frames": frames,
         "default_width": default_width,
         "default_paths": load_profile("zedmini").stereo.sgbm_paths,
-        "default_pull_rows": load_profile("zedmini").stereo.pull_rows,
+        "default_pull_rows": stereo.pull_rows,
+        "default_row_step": stereo.row_step,
         "rows": rows,
     }
 
 
 def report(res: dict[str, Any]) -> str:
     lines = [
-        f"{'size':>9} {'paths':>5} {'pull':>4} "
+        f"{'size':>9} {'paths':>5} {'pull':>4} {'rows':>4} "
         + " ".join(f"{k:>8}" for k in res["rows"][0]["median_abs_error_pct"])
         + f" {'bias 4-5':>8} {'ground<5m':>9} {'disp sd':>7} {'sd(p95)':>7} {'ms med':>7} {'ms p90':>7}"
         + f" {'in read()':>9}"
@@ -195,14 +207,17 @@ def report(res: dict[str, Any]) -> str:
         bias = r["median_error_pct"].get("4-5 m")
         bias_s = f"{bias:>+7.2f}%" if bias is not None else f"{'-':>8}"
         pull = r.get("pull_rows", 0.0)
-        default = (r["width"], r["sgbm_paths"], pull) == (
+        step = r.get("row_step", 1)
+        default = (r["width"], r["sgbm_paths"], pull, step) == (
             res["default_width"],
             res["default_paths"],
             res.get("default_pull_rows", 0.0),
+            res.get("default_row_step", 1),
         )
         mark = " (default)" if default else ""
         lines.append(
-            f"{r['width']:>4}x{r['height']:<4} {r['sgbm_paths']:>5} {pull:>4.1f} {errs} {bias_s} "
+            f"{r['width']:>4}x{r['height']:<4} {r['sgbm_paths']:>5} {pull:>4.1f} {step:>4} "
+            f"{errs} {bias_s} "
             f"{r['ground_valid_within_5m_pct']:>8.1f}% {r['disparity_sigma_px']:>5.2f}px "
             f"{r.get('disparity_sigma_p95_px') or float('nan'):>5.2f}px "
             f"{r['ms_median']:>7.1f} {r['ms_p90']:>7.1f} {r['ms_in_backend_median']:>9.1f}{mark}"
