@@ -1,21 +1,22 @@
 """`assist bench --suite stereo`: depth from the side-by-side stereo backend against the truth.
 
 A synthetic ZED Mini walk is rendered as a stereo pair (VGA eyes, lossless side-by-side video,
-calibration in Stereolabs' format) and played through the `zedmini-uvc` backend at several
-matching widths, then at the default width with two rows matched as one (`stereo.row_step`, or
-every row if the profile matches two as one) and with the other semi-global matching paths
+calibration in Stereolabs' format) and played through the `zedmini-uvc` backend at several matching
+widths, then at the default width with two rows matched as one (`stereo.row_step`, or every row if
+the profile matches two as one) and with the other semi-global matching paths
 (`stereo.sgbm_paths`). For each case it reports, against the world's true depth seen through the
 same rectification (the default case again without 3way's pull correction, `stereo.pull_rows`,
-shows what that correction does): the median absolute depth error as a share of range per 1 m
-bin from 1 to 5 m and its signed median (a bias: positive where depth comes out long), the share
-of ground pixels (walkable and curb classes) within 5 m that have a depth, the disparity error
-on that ground as a robust standard deviation and as the standard deviation its 95th percentile
-implies (p95 / 1.96: the errors have a long tail, from featureless patches and objects' edges;
-the profile's `stereo.disparity_noise_px`, which the planner's step threshold uses, comes from
-this one, so the threshold holds for the tail too), and the time of rectification + matching per
-frame (what the backend adds to a frame): timed on 30 frames decoded beforehand with nothing
-beside it, and, for comparison, as the backend's own read() saw it while decoding the video;
-with the share of the CPU time that the host of this virtual machine took meanwhile.
+shows what that correction does): the median absolute depth error as a share of range per 1 m bin
+from 1 to 5 m and its signed median (a bias: positive where depth comes out long), the share of
+ground pixels (walkable and curb classes) within 5 m that have a depth, the disparity error on that
+ground as a robust standard deviation and as the standard deviation its 95th percentile implies
+(p95 / 1.96: the errors have a long tail, from featureless patches and objects' edges; the
+profile's `stereo.disparity_noise_px`, which the planner's step threshold uses, comes from this
+one, so the threshold holds for the tail too), and the time of rectification + matching per frame
+(what the backend adds to a frame): timed on 30 frames decoded beforehand with nothing beside it,
+every case in turn on each frame (so the cases' times compare), and, for comparison, as the
+backend's own read() saw it while decoding the video; with the share of the CPU time that the host
+of this virtual machine took meanwhile.
 """
 
 from __future__ import annotations
@@ -48,25 +49,14 @@ def accuracy(
     paths: str | None = None,
     pull_rows: float | None = None,
     row_step: int | None = None,
+    timed: bool = True,
 ) -> dict[str, Any]:
     """Depth errors, ground coverage and time of the backend on a rendered stereo pair; `width`,
     `paths`, `pull_rows` and `row_step` override the profile's matching width, semi-global
-    matching paths, pull correction and rows matched as one."""
-    profile = load_profile("zedmini")
-    changes: dict[str, Any] = {
-        "width": width,
-        "sgbm_paths": paths,
-        "pull_rows": pull_rows,
-        "row_step": row_step,
-    }
-    changes = {k: v for k, v in changes.items() if v is not None}
-    if changes:
-        profile = dataclasses.replace(
-            profile, stereo=dataclasses.replace(profile.stereo, **changes)
-        )
-    cam = ZedUvcCamera(
-        profile, device=str(pair / "sbs.avi"), calibration=calibration, realtime=False
-    )
+    matching paths, pull correction and rows matched as one. Without `timed`, the time on
+    decoded frames is left out (`run` times every case together)."""
+    cam = _camera(pair, calibration, width, paths, pull_rows, row_step)
+    profile = cam.profile
     walk = Walk.open(pair / "walk")
     labels = load_label_set("assist")
     ground = labels.role_ids("traversable") + labels.role_ids("curb")
@@ -89,11 +79,9 @@ def accuracy(
             for b in BINS_M:
                 sel = (gt >= b) & (gt < b + 1) & np.isfinite(frame.depth)
                 errs[b].append((frame.depth[sel] - gt[sel]) / gt[sel])
-        timed = list(cam.stereo_ms)
-        in_backend = timed[2:] or timed  # the first calls warm OpenCV up
-        stolen = StolenTime().start()
-        ms = _time_stereo(cam, pair / "sbs.avi")
-        stolen_share = stolen.share()
+        in_read = list(cam.stereo_ms)
+        in_backend = in_read[2:] or in_read  # the first calls warm OpenCV up
+        times = _time_stereo([cam], pair / "sbs.avi") if timed else None
     size = cam.intrinsics.width, cam.intrinsics.height
     return {
         "width": size[0],
@@ -116,10 +104,7 @@ def accuracy(
         )
         if disp_errs
         else None,
-        "ms_median": round(statistics.median(ms), 2),
-        "ms_p90": round(pct(ms, 90), 2),
-        # the host's share of the CPU time while those frames were timed (None: not known)
-        "cpu_stolen_pct": None if stolen_share is None else round(100 * stolen_share, 1),
+        **(_time_fields(*times[0]) if times else {}),
         # the same steps timed inside the backend's read(), with the video decoding beside them
         "ms_in_backend_median": round(statistics.median(in_backend), 2),
     }
@@ -135,8 +120,48 @@ def _median_pct(errs: dict[int, list[np.ndarray]], f: Any) -> dict[str, float | 
     }
 
 
-def _time_stereo(cam: ZedUvcCamera, video: Path, frames: int = 30) -> list[float]:
-    """Rectification + matching per frame (ms), on frames decoded beforehand, nothing beside."""
+def _camera(
+    pair: Path,
+    calibration: Path,
+    width: int | None = None,
+    paths: str | None = None,
+    pull_rows: float | None = None,
+    row_step: int | None = None,
+) -> ZedUvcCamera:
+    """The backend on the pair's video, the ZED Mini profile with the given overrides."""
+    profile = load_profile("zedmini")
+    changes: dict[str, Any] = {
+        "width": width,
+        "sgbm_paths": paths,
+        "pull_rows": pull_rows,
+        "row_step": row_step,
+    }
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if changes:
+        profile = dataclasses.replace(
+            profile, stereo=dataclasses.replace(profile.stereo, **changes)
+        )
+    return ZedUvcCamera(
+        profile, device=str(pair / "sbs.avi"), calibration=calibration, realtime=False
+    )
+
+
+def _time_fields(ms: list[float], stolen_share: float | None) -> dict[str, Any]:
+    return {
+        "ms_median": round(statistics.median(ms), 2),
+        "ms_p90": round(pct(ms, 90), 2),
+        # the host's share of the CPU time while those frames were timed (None: not known)
+        "cpu_stolen_pct": None if stolen_share is None else round(100 * stolen_share, 1),
+    }
+
+
+def _time_stereo(
+    cams: list[ZedUvcCamera], video: Path, frames: int = 30
+) -> list[tuple[list[float], float | None]]:
+    """Rectification + matching per frame (ms) of each open camera, on frames decoded
+    beforehand, nothing beside, with the host's share of the CPU time meanwhile. Several cameras
+    are timed frame by frame in turn, each frame's order rotated, so a change of the machine's
+    speed reaches them alike."""
     cap = cv2.VideoCapture(str(video))
     sbs: list[np.ndarray] = []
     while len(sbs) < frames:
@@ -145,13 +170,17 @@ def _time_stereo(cam: ZedUvcCamera, video: Path, frames: int = 30) -> list[float
             break
         sbs.append(bgr)
     cap.release()
-    ms = []
+    ms: list[list[float]] = [[] for _ in cams]
+    stolen = StolenTime().start()
     for k, bgr in enumerate(sbs):
-        t0 = time.perf_counter()
-        cam.stereo(bgr)
-        if k >= 2:  # the first calls warm OpenCV up
-            ms.append(1000 * (time.perf_counter() - t0))
-    return ms
+        for j in range(len(cams)):
+            i = (j + k) % len(cams)
+            t0 = time.perf_counter()
+            cams[i].stereo(bgr)
+            if k >= 2:  # the first calls warm OpenCV up
+                ms[i].append(1000 * (time.perf_counter() - t0))
+    share = stolen.share()
+    return [(m, share) for m in ms]
 
 
 def run(
@@ -174,10 +203,20 @@ def run(
     with tempfile.TemporaryDirectory(prefix="assist-stereo-bench-") as tmp:
         pair = Path(tmp) / "pair"
         render_stereo_walk(pair, "zedmini", seed, frames, progress=progress)
+        calib = pair / "SN1000.conf"
         rows = [
-            accuracy(pair, pair / "SN1000.conf", **case)
+            accuracy(pair, calib, **case, timed=False)
             for case in tqdm(cases, desc="stereo bench", unit="case", disable=not progress)
         ]
+        cams = [_camera(pair, calib, **case) for case in cases]
+        for cam in cams:
+            cam.open()
+        try:
+            for row, times in zip(rows, _time_stereo(cams, pair / "sbs.avi"), strict=True):
+                row.update(_time_fields(*times))
+        finally:
+            for cam in cams:
+                cam.close()
     return {
         "suite": "stereo",
         "profile": "zedmini",
