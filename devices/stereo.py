@@ -396,10 +396,10 @@ class StereoMatcher:
         three_way = s.matcher == "sgbm" and s.sgbm_paths == "3way"
         self.pull_rows = s.pull_rows if three_way else 0.0
         self.num_disparities = n
-        # the columns, and the image rows at the top and bottom, whose matching window hangs
-        # over the edge: as many image rows when row_step rows are matched as one (fewer
-        # matched rows, whose window reaches further; the stereo bench's nearest range bin,
-        # where the bottom rows fall, keeps its error)
+        # the columns, and the rows at the top and bottom, whose matching window hangs over the
+        # edge; with row_step rows matched as one, the matched rows that cover at least as many
+        # image rows (rounded up), not the window's own reach, which grows with row_step (the
+        # stereo bench's nearest range bin, where the bottom rows fall, keeps its error)
         self.margin = block // 2 + 1
         self.margin_rows = -(-self.margin // s.row_step)
         self.fb = float(fx_px * baseline_m)
