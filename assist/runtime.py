@@ -156,32 +156,16 @@ class Segmenter:
         busy-wait for work: True, always (fastest alone, but they go on spinning after each
         run); "run", only within a run (they stop at its end and sleep until the next, leaving
         the cores to the other stages of the live loop); False, never."""
-        import onnxruntime as ort
-
         self.path = Path(model_path)
         if not self.path.exists():
             raise ModelError(f"{self.path}: model file not found")
         if self.path.is_dir():
             raise ModelError(f"{self.path}: is a folder, expected an ONNX model file")
-        opts = ort.SessionOptions()
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        if threads:
-            opts.intra_op_num_threads = threads
-            opts.inter_op_num_threads = 1
-        opts.log_severity_level = 3
-        if spin is False:
-            opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
-        elif spin == "run":
-            opts.add_session_config_entry("session.force_spinning_stop", "1")
-        try:
-            self.session = ort.InferenceSession(
-                str(self.path), sess_options=opts, providers=["CPUExecutionProvider"]
-            )
-        except Exception as exc:  # onnxruntime raises its own exception types for bad files
-            first = (
-                str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
-            )
-            raise ModelError(f"{self.path}: not a loadable ONNX model ({first})") from None
+        self.threads = threads
+        self.session = self._open_session(spin)
+        # a second session of the same model whose threads never spin (`add_calm_session`)
+        self._calm_session: Any = None
+        self.calm = False  # whether calls run on it, where there is one
         props = dict(self.session.get_modelmeta().custom_metadata_map)
         self.meta = ModelMeta.from_props(props, str(self.path))
         self.labels = self.meta.label_set
@@ -197,6 +181,46 @@ class Segmenter:
             role: np.isin(np.arange(256), self.labels.role_ids(role))
             for role in ("traversable", "curb", "obstacle")
         }
+
+    def _open_session(self, spin: bool | Literal["run"]) -> Any:
+        import onnxruntime as ort
+
+        opts = ort.SessionOptions()
+        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        if self.threads:
+            opts.intra_op_num_threads = self.threads
+            opts.inter_op_num_threads = 1
+        opts.log_severity_level = 3
+        if spin is False:
+            opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        elif spin == "run":
+            opts.add_session_config_entry("session.force_spinning_stop", "1")
+        try:
+            return ort.InferenceSession(
+                str(self.path), sess_options=opts, providers=["CPUExecutionProvider"]
+            )
+        except Exception as exc:  # onnxruntime raises its own exception types for bad files
+            first = (
+                str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
+            )
+            raise ModelError(f"{self.path}: not a loadable ONNX model ({first})") from None
+
+    def add_calm_session(self) -> None:
+        """Open (once) and warm up a second session of the model whose threads never spin;
+        while `calm` is True, calls run on it.
+
+        For a caller whose other work sometimes runs beside the model on the same cores (the
+        live loop's stereo matching when it cannot keep up): threads that spin within a run
+        are the faster while the cores are the model's own, but when another thread holds one
+        of the cores they spin waiting for the thread it displaced, and the call takes up to
+        twice as long; threads that sleep instead leave that core to the other work."""
+        if self._calm_session is None:
+            self._calm_session = self._open_session(False)
+            calm, self.calm = self.calm, True
+            try:
+                self.warm_up()
+            finally:
+                self.calm = calm
 
     def _check_graph(self) -> None:
         """The metadata must describe the graph: its input size and its number of classes
@@ -234,7 +258,9 @@ class Segmenter:
     def logits(self, x: np.ndarray) -> np.ndarray:
         """Raw logits; a model whose output is not finite everywhere (NaN, inf) raises
         ModelError: its class map would be arbitrary (argmax of NaN is class 0, road)."""
-        out: np.ndarray = self.session.run(None, {self.input_name: x})[0]
+        calm = self.calm and self._calm_session is not None
+        session = self._calm_session if calm else self.session
+        out: np.ndarray = session.run(None, {self.input_name: x})[0]
         if not np.isfinite(out).all():
             bad = float(np.mean(~np.isfinite(out)))
             raise ModelError(

@@ -51,8 +51,11 @@ def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, caps
     after_model = rep["realtime"]["glass_to_cue_model_ms"]
     assert res["model_path_cues_n"] == len(after_model) <= len(ratios)
     assert all(v in rep["realtime"]["glass_to_cue_all_ms"] for v in after_model)
+    # the zedmini-uvc backend matches on the CPU: the loop gave the model its calm session
+    assert res["model_calm_calls"] == rep["realtime"]["model_calm_calls"] >= 0
     text = capsys.readouterr().out
     assert "stereo in the backend" in text and "glass-to-cue" in text
+    assert "calm session" in text
 
 
 def test_the_watchdog_bench_injects_and_times_both_faults() -> None:

@@ -47,6 +47,7 @@ def run_with_faults(
     clock: SimClock | None = None,
     camera: type[LiveFake] = LiveFake,
     pin_threads: bool = True,
+    segmenter: type[TruthSegmenter] = TruthSegmenter,
     **faults: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     clock = clock or SimClock()
@@ -68,7 +69,7 @@ def run_with_faults(
         clock=clock,
         pin_threads=pin_threads,
     )
-    loop = LiveLoop(lambda: camera(shared), lambda: TruthSegmenter(shared), opts)
+    loop = LiveLoop(lambda: camera(shared), lambda: segmenter(shared), opts)
     shared["t0"] = clock.now()
     res = run_until(loop, clock, seconds + 15.0)
     assert clock.stalls == 0  # no thread of the loop blocked outside its clock
@@ -207,6 +208,47 @@ def test_a_cpu_stereo_camera_is_read_on_one_core_with_opencvs_workers_on_the_oth
         if Path(f"/proc/self/task/{t}/comm").read_text().strip() == WORKER_NAME
     ]
     assert workers and all(os.sched_getaffinity(t) == allowed for t in workers)  # released
+
+
+class CalmableSegmenter(TruthSegmenter):
+    """Has a calm session as `Segmenter` has; notes whether each call ran on it."""
+
+    calm = False
+
+    def add_calm_session(self) -> None:
+        self.s["calm_sessions"] = self.s.get("calm_sessions", 0) + 1
+
+    def segment(self, frame: Any) -> Any:
+        self.s.setdefault("calm_calls", []).append(self.calm)
+        return super().segment(frame)
+
+
+@pytest.mark.parametrize("model_s, calm", [(0.0, False), (0.1, True)])
+def test_with_cpu_stereo_a_call_a_new_frame_overlapped_is_followed_by_a_calm_one(
+    tmp_path: Path, model_s: float, calm: bool
+) -> None:
+    # frames 1/15 s apart: a model that takes 0.1 s is overlapped by a delivery every call
+    summary, _, shared = run_with_faults(
+        tmp_path,
+        seconds=1.0,
+        camera=StereoFake,
+        pin_threads=False,
+        segmenter=CalmableSegmenter,
+        model_s=model_s,
+    )
+    calls = shared["calm_calls"]
+    assert shared["calm_sessions"] == 1 and len(calls) >= 5
+    assert calls[0] is False  # nothing overlapped yet
+    assert set(calls[1:]) == {calm}
+    assert summary["model_calm_calls"] == calls.count(True)
+
+
+def test_other_cameras_never_ask_for_the_calm_session(tmp_path: Path) -> None:
+    summary, _, shared = run_with_faults(
+        tmp_path, seconds=1.0, segmenter=CalmableSegmenter, model_s=0.1
+    )
+    assert "calm_sessions" not in shared and set(shared["calm_calls"]) == {False}
+    assert summary["model_calm_calls"] == 0
 
 
 @pytest.mark.parametrize("camera, pin", [(StereoFake, False), (AffinityFake, True)])

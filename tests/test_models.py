@@ -221,6 +221,34 @@ def test_onnxruntime_threads_spin_as_asked(tmp_path) -> None:  # type: ignore[no
     assert (entry(never, stop), entry(never, allow)) == (None, "0")
 
 
+def test_the_calm_session_never_spins_and_segments_alike(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = create_model("enet", N).eval()
+    meta = ModelMeta(model="enet", label_set=LABELS, width=64, height=48)
+    seg = Segmenter(export_onnx(model, meta, tmp_path / "m.onnx"), spin="run")
+    rgb = np.random.default_rng(3).integers(0, 255, (48, 64, 3), np.uint8)
+    seg.calm = True  # no calm session yet: the calls run on the session there is
+    plain = seg.segment_image(rgb).classes
+    seg.add_calm_session()
+    calm_session = seg._calm_session
+    seg.add_calm_session()  # opened once
+    assert calm_session is not None and seg._calm_session is calm_session
+    options = calm_session.get_session_options()
+    assert options.get_session_config_entry("session.intra_op.allow_spinning") == "0"
+    ran: list[str] = []
+    for name, session in (("spinning", seg.session), ("calm", calm_session)):
+        run = session.run
+
+        def counted(out, feed, name=name, run=run):  # type: ignore[no-untyped-def]
+            ran.append(name)
+            return run(out, feed)
+
+        session.run = counted
+    assert np.array_equal(seg.segment_image(rgb).classes, plain)
+    seg.calm = False
+    assert np.array_equal(seg.segment_image(rgb).classes, plain)
+    assert ran == ["calm", "spinning"]
+
+
 def test_bad_model_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ModelError, match="model file not found"):
         Segmenter(tmp_path / "none.onnx")

@@ -160,6 +160,7 @@ def pipeline(
         "dropped": s["dropped"],
         "faults": {k: v for k, v in s["faults"].items() if v},
         "cpu_ms_per_frame": s["cpu_ms_per_frame"],
+        "model_calm_calls": s["model_calm_calls"],
     }
     if memory and samples:
         base_n = max((frames or 0) // 10, 1)
@@ -404,6 +405,8 @@ def run_stereo(
         "glass_to_feedback_p95_ms": round(statistics.median(f["p95"] for f in feedback), 2),
         "dropped": sum(r["realtime"]["dropped"]["capture_queue"] for r in rows),
         "frames_delivered": sum(r["realtime"]["frames"] for r in rows),
+        # the model's calls on its calm session (after a call that a new frame overlapped)
+        "model_calm_calls": sum(r["realtime"]["model_calm_calls"] for r in rows),
         # the host's largest share of the CPU time in one repetition (None: not known)
         "cpu_stolen_pct_max": max(
             (r["cpu_stolen_pct"] for r in rows if r["cpu_stolen_pct"] is not None), default=None
@@ -431,6 +434,8 @@ def report_stereo(res: dict[str, Any]) -> str:
         f"{res['glass_to_feedback_p95_ms']:.1f} ms (every frame; median over the repetitions)",
         f"frames:                {res['frames_delivered']} delivered, {res['dropped']} dropped "
         "because the model had no time for them",
+        f"model calls on its calm session: {res['model_calm_calls']} (each after a call that a "
+        "new frame overlapped: the loop not keeping up)",
     ]
     if res.get("cpu_stolen_pct_max") is not None:
         lines.append(

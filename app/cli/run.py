@@ -140,7 +140,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if opts.repeat_input is not None:
         print("press Enter to hear the last cue again", file=sys.stderr)
     # spin="run": onnxruntime's threads spin only within a run, then sleep and leave the
-    # cores to the other stages (the stereo matching of the next frame, the planner)
+    # cores to the other stages (the stereo matching of the next frame, the planner); with
+    # a camera that matches stereo on the CPU the loop adds a session that never spins, for
+    # the calls the matching may run beside (app/live/model.py)
     loop = LiveLoop(
         lambda: create_camera(args.camera, **options), lambda: Segmenter(model, spin="run"), opts
     )

@@ -24,7 +24,7 @@ from app.live.context import StageContext
 from app.live.cpus import CpuPlan, pin_threads
 from app.live.guidance import Guidance, watch_tick
 from app.live.health import Channels
-from app.live.model import Segment, SegmenterLike, warm_up
+from app.live.model import Segment, SegmenterLike, add_calm_session, warm_up
 from app.live.outputs import Outputs, OverlayItem
 from app.live.queues import DropQueue, Job
 from app.live.report import Report, RunResult
@@ -196,6 +196,8 @@ class LiveLoop:
         # opened last, just before capture starts: a camera streams from open(), and frames
         # waiting while the walk was prepared would reach the walker late
         cam = self.capture.open_camera()
+        if cam.cpu_stereo and not o.fast:  # its matching may run beside the model
+            self.segment.adaptive = add_calm_session(segmenter)
         cpus = self._pin_threads(cam)
         try:
             cam.open()

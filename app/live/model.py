@@ -4,12 +4,19 @@ A model exception is logged and that frame goes on without masks (the watchdog t
 `vision stopped` if no usable scene follows); `model_reload_after` in a row reload the model,
 with the one backoff, never reset: a model that keeps failing is reloaded ever more rarely.
 Every (re)load is followed by the segmenter's own warm-up, so no walker waits on a cold model.
+
+With a camera that matches stereo on the CPU, in real time (`adaptive`), a call that follows
+one during which a new frame was delivered runs on the segmenter's calm session, whose threads
+never spin (`Segmenter.add_calm_session`): the loop is then not keeping up with the camera, and
+the next frame's matching runs beside the model; while the frames come after the model's call
+ends, the calls run on the threads that spin within a run, the faster with the cores to
+themselves (docs/cameras.md gives both measurements).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 from app.live.capture import put_end
 from app.live.context import Stage, StageContext
@@ -20,6 +27,23 @@ from devices.recovery import Backoff
 
 class SegmenterLike(Protocol):
     def segment(self, frame: Frame) -> Any: ...
+
+
+@runtime_checkable
+class CalmSegmenter(Protocol):
+    """A segmenter with a second session whose threads never spin (`Segmenter`)."""
+
+    calm: bool
+
+    def add_calm_session(self) -> None: ...
+
+
+def add_calm_session(segmenter: SegmenterLike) -> bool:
+    """Give the segmenter its calm session if it can have one; whether it has."""
+    if not isinstance(segmenter, CalmSegmenter):
+        return False
+    segmenter.add_calm_session()
+    return True
 
 
 class Segment(Stage):
@@ -38,12 +62,14 @@ class Segment(Stage):
         self.inp = inp
         self.out = out
         self.segmenter: SegmenterLike | None = None  # a loaded model for the first generation
+        self.adaptive = False  # calm calls after a call that a new frame overlapped
 
     def run(self, gen: int) -> None:
         """Segment until the source ends, the run stops or this generation is abandoned."""
         segmenter, self.segmenter = self.segmenter, None
         failures = 0
         reload = Backoff(self.config.backoff_s)
+        overlapped = False  # a frame was delivered during the last call
 
         def current() -> bool:
             return self.sup.current(self.STAGE, gen)
@@ -70,9 +96,14 @@ class Segment(Stage):
                 job.error = f"model unavailable: {self.watch.model_down}"
             else:
                 try:
+                    if self.adaptive and isinstance(segmenter, CalmSegmenter):
+                        segmenter.calm = overlapped
+                        self.report.counts["model_calm_calls"] += overlapped
+                    delivered = self.report.counts["captured"]
                     t0 = self.clock.now()
                     with self.sup.watched(self.STAGE, gen, "segment()"):
                         job.seg = segmenter.segment(job.frame)
+                    overlapped = self.report.counts["captured"] != delivered
                     if not current():
                         return  # abandoned while it ran: a new thread with a new model took over
                     self.watch.model_s.append(self.clock.now() - t0)
@@ -99,6 +130,8 @@ class Segment(Stage):
             with self.sup.watched(self.STAGE, gen, "load"):
                 segmenter = self.open_segmenter()
                 warm_up(segmenter)
+                if self.adaptive:
+                    add_calm_session(segmenter)
         except Exception as exc:
             if self.sup.current(self.STAGE, gen):
                 wait = reload.failed(now)

@@ -208,6 +208,8 @@ class Report:
             "dropped": dropped,
             "faults": {k: c[k] for k in FAULTS},
             "depth_only": {"checks": c["depth_checks"], "cues": c["depth_cues"]},
+            # calls on the model's calm session, after a call that a new frame overlapped
+            "model_calm_calls": c["model_calm_calls"],
             "rgb_only_frames": c["rgb_only_frames"],
             "cpu_ms_per_frame": self.cpu_per_frame(processed, wall_s),
             "audio": audio,
