@@ -52,7 +52,7 @@ def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, caps
     assert res["model_path_cues_n"] == len(after_model) <= len(ratios)
     assert all(v in rep["realtime"]["glass_to_cue_all_ms"] for v in after_model)
     # the zedmini-uvc backend matches on the CPU: the loop gave the model its calm session
-    assert res["model_calm_calls"] == rep["realtime"]["model_calm_calls"] >= 0
+    assert res["model_calm_calls"] == rep["realtime"]["model_calm_calls"]
     text = capsys.readouterr().out
     assert "stereo in the backend" in text and "glass-to-cue" in text
     assert "calm session" in text
