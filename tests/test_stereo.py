@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 
-from app.bench.stereo import accuracy
+from app.bench.stereo import Matching, accuracy
 from app.live.cpus import cannot_pin
 from devices.camera import SDKS, CameraError, create_camera, pick_backend
 from devices.stereo import (
@@ -218,9 +218,9 @@ def test_the_pull_of_3way_is_undone_and_four_paths_have_none(stereo_walk: Path) 
     # towards the farther rows above, so its depth comes out long; the backend undoes that
     # (stereo.pull_rows), and four paths do not pull
     calib = stereo_walk / "SN1000.conf"
-    pulled = accuracy(stereo_walk, calib, pull_rows=0.0)
+    pulled = accuracy(stereo_walk, calib, Matching(pull_rows=0.0))
     three = accuracy(stereo_walk, calib)
-    four = accuracy(stereo_walk, calib, paths="hh4")
+    four = accuracy(stereo_walk, calib, Matching(sgbm_paths="hh4"))
     assert four["sgbm_paths"] == "hh4" and three["sgbm_paths"] == "3way"  # the default: 3way
     assert three["pull_rows"] > 0 and four["pull_rows"] == 0.0  # hh4 takes no correction
     bias0, bias3, bias4 = (r["median_error_pct"]["2-3 m"] for r in (pulled, three, four))
@@ -508,7 +508,7 @@ def test_two_rows_matched_as_one_keep_the_depth(stereo_walk: Path) -> None:
     # brought back to every row; disparity runs along the rows, so depth keeps its precision
     calib = stereo_walk / "SN1000.conf"
     every = accuracy(stereo_walk, calib)
-    halved = accuracy(stereo_walk, calib, row_step=2)
+    halved = accuracy(stereo_walk, calib, Matching(row_step=2))
     assert (every["row_step"], halved["row_step"]) == (1, 2)
     assert halved["height"] == every["height"]  # depth at every row of the left image
     for b in ("1-2 m", "2-3 m"):
@@ -531,3 +531,21 @@ def test_matched_rows_come_back_at_every_row_with_their_gradient() -> None:
     inside = slice(1, 59)
     np.testing.assert_allclose(out[inside, 3], 0.1 * rows[inside], atol=1e-5)
     assert np.isnan(out[61:, 3]).all()  # rows made mostly from unmatched ones
+
+
+@pytest.mark.slow
+def test_the_stereo_bench_measures_each_case_and_marks_the_default() -> None:
+    from app.bench.stereo import report, run
+
+    res = run(seed=21, frames=4, widths=[448], progress=False, other_paths=("hh4",))
+    cases = [(r["width"], r["sgbm_paths"], r["pull_rows"], r["row_step"]) for r in res["rows"]]
+    # the default, then two rows as one, no pull correction, the other paths, at its width
+    assert cases == [
+        (448, "3way", 1.5, 1),
+        (448, "3way", 1.5, 2),
+        (448, "3way", 0.0, 1),
+        (448, "hh4", 0.0, 1),  # hh4 has no pull to correct
+    ]
+    assert all(r["ms_median"] > 0 and r["ms_p90"] >= r["ms_median"] for r in res["rows"])
+    marked = [line for line in report(res).splitlines() if line.endswith("(default)")]
+    assert len(marked) == 1 and marked[0].lstrip().startswith("448x")

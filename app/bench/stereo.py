@@ -42,20 +42,37 @@ from devices.walk import Walk
 BINS_M = (1, 2, 3, 4)  # lower edges of the 1 m range bins
 
 
+@dataclasses.dataclass(frozen=True)
+class Matching:
+    """Overrides of the ZED Mini profile's stereo matching for one bench case (None: the
+    profile's): the matching width, semi-global matching paths, pull correction and rows
+    matched as one (`devices.profiles.Stereo`'s fields of those names)."""
+
+    width: int | None = None
+    sgbm_paths: str | None = None
+    pull_rows: float | None = None
+    row_step: int | None = None
+
+    def camera(self, pair: Path, calibration: Path) -> ZedUvcCamera:
+        """The backend on the pair's video with these overrides."""
+        profile = load_profile("zedmini")
+        changes = {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+        if changes:
+            profile = dataclasses.replace(
+                profile, stereo=dataclasses.replace(profile.stereo, **changes)
+            )
+        return ZedUvcCamera(
+            profile, device=str(pair / "sbs.avi"), calibration=calibration, realtime=False
+        )
+
+
 def accuracy(
-    pair: Path,
-    calibration: Path,
-    width: int | None = None,
-    paths: str | None = None,
-    pull_rows: float | None = None,
-    row_step: int | None = None,
-    timed: bool = True,
+    pair: Path, calibration: Path, matching: Matching | None = None, timed: bool = True
 ) -> dict[str, Any]:
-    """Depth errors, ground coverage and time of the backend on a rendered stereo pair; `width`,
-    `paths`, `pull_rows` and `row_step` override the profile's matching width, semi-global
-    matching paths, pull correction and rows matched as one. Without `timed`, the time on
-    decoded frames is left out (`run` times every case together)."""
-    cam = _camera(pair, calibration, width, paths, pull_rows, row_step)
+    """Depth errors, ground coverage and time of the backend on a rendered stereo pair, with
+    the profile's matching or `matching`'s overrides. Without `timed`, the time on decoded
+    frames is left out (`run` times every case together)."""
+    cam = (matching or Matching()).camera(pair, calibration)
     profile = cam.profile
     walk = Walk.open(pair / "walk")
     labels = load_label_set("assist")
@@ -120,32 +137,6 @@ def _median_pct(errs: dict[int, list[np.ndarray]], f: Any) -> dict[str, float | 
     }
 
 
-def _camera(
-    pair: Path,
-    calibration: Path,
-    width: int | None = None,
-    paths: str | None = None,
-    pull_rows: float | None = None,
-    row_step: int | None = None,
-) -> ZedUvcCamera:
-    """The backend on the pair's video, the ZED Mini profile with the given overrides."""
-    profile = load_profile("zedmini")
-    changes: dict[str, Any] = {
-        "width": width,
-        "sgbm_paths": paths,
-        "pull_rows": pull_rows,
-        "row_step": row_step,
-    }
-    changes = {k: v for k, v in changes.items() if v is not None}
-    if changes:
-        profile = dataclasses.replace(
-            profile, stereo=dataclasses.replace(profile.stereo, **changes)
-        )
-    return ZedUvcCamera(
-        profile, device=str(pair / "sbs.avi"), calibration=calibration, realtime=False
-    )
-
-
 def _time_fields(ms: list[float], stolen_share: float | None) -> dict[str, Any]:
     return {
         "ms_median": round(statistics.median(ms), 2),
@@ -196,19 +187,19 @@ def run(
     matching paths."""
     stereo = load_profile("zedmini").stereo
     default_width = stereo.width
-    cases: list[dict[str, Any]] = [{"width": w} for w in widths]
-    cases += [{"width": default_width, "row_step": 2 if stereo.row_step == 1 else 1}]
-    cases += [{"width": default_width, "pull_rows": 0.0}]
-    cases += [{"width": default_width, "paths": p} for p in other_paths]
+    cases = [Matching(width=w) for w in widths]
+    cases += [Matching(width=default_width, row_step=2 if stereo.row_step == 1 else 1)]
+    cases += [Matching(width=default_width, pull_rows=0.0)]
+    cases += [Matching(width=default_width, sgbm_paths=p) for p in other_paths]
     with tempfile.TemporaryDirectory(prefix="assist-stereo-bench-") as tmp:
         pair = Path(tmp) / "pair"
         render_stereo_walk(pair, "zedmini", seed, frames, progress=progress)
         calib = pair / "SN1000.conf"
         rows = [
-            accuracy(pair, calib, **case, timed=False)
+            accuracy(pair, calib, case, timed=False)
             for case in tqdm(cases, desc="stereo bench", unit="case", disable=not progress)
         ]
-        cams = [_camera(pair, calib, **case) for case in cases]
+        cams = [case.camera(pair, calib) for case in cases]
         for cam in cams:
             cam.open()
         try:
@@ -224,7 +215,7 @@ def run(
         "seed": seed,
         "frames": frames,
         "default_width": default_width,
-        "default_paths": load_profile("zedmini").stereo.sgbm_paths,
+        "default_paths": stereo.sgbm_paths,
         "default_pull_rows": stereo.pull_rows,
         "default_row_step": stereo.row_step,
         "rows": rows,
