@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from app.cli import SAMPLE_WALK, main
+from assist.runtime import Segmenter
 from tests.conftest import write_synthetic_walk
 
 
@@ -31,7 +32,17 @@ def test_the_live_benchmark_runs_and_reports_every_target(tmp_path: Path, capsys
 
 
 @pytest.mark.slow
-def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_the_live_benchmark_runs_through_the_stereo_backend(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calm_sessions: list[Segmenter] = []
+    add = Segmenter.add_calm_session
+
+    def counted(self: Segmenter) -> None:
+        calm_sessions.append(self)
+        add(self)
+
+    monkeypatch.setattr(Segmenter, "add_calm_session", counted)
     out = tmp_path / "live.json"
     args = ["--depth", "stereo", "--frames", "20", "--reps", "1", "--json", str(out)]
     assert main(["bench", "--suite", "live", *args]) == 0
@@ -51,7 +62,9 @@ def test_the_live_benchmark_runs_through_the_stereo_backend(tmp_path: Path, caps
     after_model = rep["realtime"]["glass_to_cue_model_ms"]
     assert res["model_path_cues_n"] == len(after_model) <= len(ratios)
     assert all(v in rep["realtime"]["glass_to_cue_all_ms"] for v in after_model)
-    # the zedmini-uvc backend matches on the CPU: the loop gave the model its calm session
+    # the zedmini-uvc backend matches on the CPU: the loop gave its model a calm session (the
+    # model alone, timed around the pass, has none); its calls are reported, summed
+    assert len(calm_sessions) == 1
     assert res["model_calm_calls"] == rep["realtime"]["model_calm_calls"]
     text = capsys.readouterr().out
     assert "stereo in the backend" in text and "glass-to-cue" in text
